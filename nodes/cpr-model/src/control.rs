@@ -113,3 +113,36 @@ pub fn computed_torque(
         saturated,
     })
 }
+
+/// A desired platform motion in task space (m, m/s, m/s²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskSetpoint {
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub acceleration: Vector3<f64>,
+}
+
+/// The whole cycle in one call: IK of the task setpoint, θ̇_d and θ̈_d through J and J̇,
+/// then [`computed_torque`] at the measured state (FK, M, c, G). This is what the IK and
+/// controller nodes compute between them in one control period.
+pub fn computed_torque_for_task_setpoint(
+    model: &RobotModel,
+    measured: &ScrewState,
+    setpoint: &TaskSetpoint,
+    gains: &PdGains,
+    torque_limit: &Vector3<f64>,
+) -> Result<ControlOutput, ModelError> {
+    let configuration = crate::kinematics::inverse_kinematics(model, &setpoint.position)?;
+    let motion = crate::jacobian::screw_motion(
+        model,
+        &configuration,
+        &setpoint.velocity,
+        &setpoint.acceleration,
+    )?;
+    let joint_setpoint = ScrewSetpoint {
+        angle: motion.angle,
+        rate: motion.rate,
+        acceleration: motion.acceleration,
+    };
+    computed_torque(model, measured, &joint_setpoint, gains, torque_limit)
+}

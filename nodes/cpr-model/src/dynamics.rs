@@ -48,7 +48,11 @@ pub struct JointSpaceDynamics {
 
 impl JointSpaceDynamics {
     /// τ = M θ̈ + c θ̇ + G (eq 23).
-    pub fn torque(&self, screw_rates: &Vector3<f64>, screw_accelerations: &Vector3<f64>) -> Vector3<f64> {
+    pub fn torque(
+        &self,
+        screw_rates: &Vector3<f64>,
+        screw_accelerations: &Vector3<f64>,
+    ) -> Vector3<f64> {
         self.mass * screw_accelerations + self.coriolis * screw_rates + self.gravity
     }
 
@@ -73,7 +77,9 @@ pub fn dynamics_at(
     screw_rates: &Vector3<f64>,
 ) -> Result<JointSpaceDynamics, ModelError> {
     if !screw_rates.iter().all(|c| c.is_finite()) {
-        return Err(ModelError::NonFiniteInput { what: "screw rates" });
+        return Err(ModelError::NonFiniteInput {
+            what: "screw rates",
+        });
     }
     let j = velocity_jacobian(model, configuration)?;
     let j_inv = j.try_inverse().ok_or(ModelError::Singular)?;
@@ -125,7 +131,11 @@ pub fn inverse_dynamics(
 }
 
 /// Kinetic energy ½ m̂_s |q̇|² + ½ m̂_p |ṗ|² (J).
-pub fn kinetic_energy(model: &RobotModel, nut_rates: &Vector3<f64>, platform_velocity: &Vector3<f64>) -> f64 {
+pub fn kinetic_energy(
+    model: &RobotModel,
+    nut_rates: &Vector3<f64>,
+    platform_velocity: &Vector3<f64>,
+) -> f64 {
     0.5 * model.nut_equivalent_mass * nut_rates.norm_squared()
         + 0.5 * model.platform_equivalent_mass * platform_velocity.norm_squared()
 }

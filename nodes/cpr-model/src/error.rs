@@ -44,9 +44,14 @@ impl fmt::Display for ModelError {
                 "nut displacements out of reach: the three leg spheres do not intersect"
             ),
             ModelError::DegenerateConfiguration => {
-                write!(f, "degenerate configuration: the leg sphere centres are collinear")
+                write!(
+                    f,
+                    "degenerate configuration: the leg sphere centres are collinear"
+                )
             }
-            ModelError::Singular => write!(f, "singular configuration: the Jacobian is not invertible"),
+            ModelError::Singular => {
+                write!(f, "singular configuration: the Jacobian is not invertible")
+            }
             ModelError::Unsupported { reason } => write!(f, "unsupported: {reason}"),
         }
     }

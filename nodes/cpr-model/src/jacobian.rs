@@ -7,9 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 
 /// J_q = diag(l_i0 · d_i0) (eq 4). Negative in the assembly mode of this crate.
 pub fn actuation_diagonal(model: &RobotModel, configuration: &Configuration) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| {
-        configuration.leg_directions[i].dot(&model.limbs[i].rail_direction)
-    })
+    Vector3::from_fn(|i, _| configuration.leg_directions[i].dot(&model.limbs[i].rail_direction))
 }
 
 /// J_x: rows l_i0ᵀ (eq 4).

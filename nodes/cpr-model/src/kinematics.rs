@@ -65,8 +65,7 @@ pub fn screw_angles_at(
     model: &RobotModel,
     platform_position: &Vector3<f64>,
 ) -> Result<Vector3<f64>, ModelError> {
-    inverse_kinematics(model, platform_position)
-        .map(|c| model.screw_angles(&c.nut_displacements))
+    inverse_kinematics(model, platform_position).map(|c| model.screw_angles(&c.nut_displacements))
 }
 
 /// Forward kinematics: nut displacements → configuration.
@@ -100,7 +99,8 @@ pub fn forward_kinematics(
         return Err(ModelError::DegenerateConfiguration);
     }
     // Circumcentre relative to q0: (|u|² (v × w) + |v|² (w × u)) / (2 |w|²).
-    let to_circumcentre = (u.norm_squared() * v.cross(&w) + v.norm_squared() * w.cross(&u)) / (2.0 * w2);
+    let to_circumcentre =
+        (u.norm_squared() * v.cross(&w) + v.norm_squared() * w.cross(&u)) / (2.0 * w2);
     let h2 = l * l - to_circumcentre.norm_squared();
     if h2 < 0.0 {
         return Err(ModelError::UnreachableJoints);

@@ -159,7 +159,11 @@ impl DynamicParams {
             ("dynamics.nut_mass", self.nut_mass, false),
             ("dynamics.leg_mass", self.leg_mass, true),
             ("dynamics.screw_lead", self.screw_lead, false),
-            ("dynamics.screw_pitch_diameter", self.screw_pitch_diameter, false),
+            (
+                "dynamics.screw_pitch_diameter",
+                self.screw_pitch_diameter,
+                false,
+            ),
             (
                 "dynamics.screw_friction_coefficient",
                 self.screw_friction_coefficient,

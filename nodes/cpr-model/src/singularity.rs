@@ -58,7 +58,10 @@ fn cross_axis(s2: &Vector3<f64>, leg: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// r_i = s_2i × s_3i: direction of the constraint couple of limb i (eq 7).
-pub fn constraint_directions(model: &RobotModel, configuration: &Configuration) -> [Vector3<f64>; 3] {
+pub fn constraint_directions(
+    model: &RobotModel,
+    configuration: &Configuration,
+) -> [Vector3<f64>; 3] {
     [0, 1, 2].map(|i| {
         let s2 = model.limbs[i].ujoint_axis;
         s2.cross(&cross_axis(&s2, &configuration.leg_directions[i]))
@@ -69,8 +72,8 @@ pub fn constraint_directions(model: &RobotModel, configuration: &Configuration) 
 pub fn constraint_jacobian(model: &RobotModel, configuration: &Configuration) -> Matrix3x6 {
     let r = constraint_directions(model, configuration);
     let mut jc = Matrix3x6::zeros();
-    for i in 0..3 {
-        jc.fixed_view_mut::<1, 3>(i, 3).copy_from(&r[i].transpose());
+    for (i, ri) in r.iter().enumerate() {
+        jc.fixed_view_mut::<1, 3>(i, 3).copy_from(&ri.transpose());
     }
     jc
 }
@@ -82,7 +85,8 @@ pub fn actuation_jacobian(model: &RobotModel, configuration: &Configuration) -> 
         let leg = configuration.leg_directions[i];
         let moment = model.limbs[i].platform_offset.cross(&leg);
         ja.fixed_view_mut::<1, 3>(i, 0).copy_from(&leg.transpose());
-        ja.fixed_view_mut::<1, 3>(i, 3).copy_from(&moment.transpose());
+        ja.fixed_view_mut::<1, 3>(i, 3)
+            .copy_from(&moment.transpose());
     }
     ja
 }
@@ -90,7 +94,11 @@ pub fn actuation_jacobian(model: &RobotModel, configuration: &Configuration) -> 
 /// The 6×6 overall Jacobian J_o = [J_q⁻¹ J_a; J_c] (eq 14), `scale_rotation` = 1, or its
 /// homogenised form J_oh (eq 16) with the last three columns of J_q⁻¹ J_a divided by b.
 /// Returns `None` at an inverse singularity, where J_q⁻¹ does not exist.
-fn overall(model: &RobotModel, configuration: &Configuration, homogenise: bool) -> Option<Matrix6<f64>> {
+fn overall(
+    model: &RobotModel,
+    configuration: &Configuration,
+    homogenise: bool,
+) -> Option<Matrix6<f64>> {
     let jq = actuation_diagonal(model, configuration);
     if jq.iter().any(|c| c.abs() < 1e-300) {
         return None;
@@ -132,9 +140,9 @@ pub fn conditioning_index(model: &RobotModel, configuration: &Configuration) -> 
         None => 0.0,
         Some(joh) => {
             let sv = joh.singular_values();
-            let (min, max) = sv
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
+            let (min, max) = sv.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| {
+                (lo.min(s), hi.max(s))
+            });
             if max > 0.0 && min.is_finite() {
                 (min / max).clamp(0.0, 1.0)
             } else {
@@ -178,7 +186,11 @@ pub struct SingularityReport {
 }
 
 /// Classifies a configuration; a margin below `threshold` counts as that singularity.
-pub fn classify(model: &RobotModel, configuration: &Configuration, threshold: f64) -> SingularityReport {
+pub fn classify(
+    model: &RobotModel,
+    configuration: &Configuration,
+    threshold: f64,
+) -> SingularityReport {
     let jq = actuation_diagonal(model, configuration);
     let inverse_margin = jq.iter().fold(f64::INFINITY, |m, c| m.min(c.abs()));
     let [l0, l1, l2] = configuration.leg_directions;

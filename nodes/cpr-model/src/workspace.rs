@@ -112,7 +112,10 @@ pub fn workspace_bounds(model: &RobotModel) -> WorkspaceBounds {
         }
     }
     if !lo.x.is_finite() {
-        return WorkspaceBounds { min: home, max: home };
+        return WorkspaceBounds {
+            min: home,
+            max: home,
+        };
     }
     let margin = Vector3::new(step, step, z_step);
     WorkspaceBounds {
@@ -223,7 +226,12 @@ pub struct CrossSection {
 }
 
 /// Cross-section of the reachable workspace at height z (Fig. 4b).
-pub fn cross_section_grid(model: &RobotModel, z: f64, cells_per_side: usize, bounds: &WorkspaceBounds) -> CrossSection {
+pub fn cross_section_grid(
+    model: &RobotModel,
+    z: f64,
+    cells_per_side: usize,
+    bounds: &WorkspaceBounds,
+) -> CrossSection {
     let n = cells_per_side.max(2);
     let half = (bounds.max.x - bounds.min.x).max(bounds.max.y - bounds.min.y) / 2.0;
     let cx = (bounds.max.x + bounds.min.x) / 2.0;
@@ -251,7 +259,12 @@ pub fn cross_section_grid(model: &RobotModel, z: f64, cells_per_side: usize, bou
 /// Boundary of the cross-section at height z as a polygon (x, y), one vertex per ray from
 /// the z axis, found by bisection; `None` if the axis point itself is not reachable.
 /// Exact for sections that are star-shaped about the axis, as the 3-PUU's are (Fig. 4b).
-pub fn cross_section_polygon(model: &RobotModel, z: f64, rays: usize, max_radius: f64) -> Option<Vec<(f64, f64)>> {
+pub fn cross_section_polygon(
+    model: &RobotModel,
+    z: f64,
+    rays: usize,
+    max_radius: f64,
+) -> Option<Vec<(f64, f64)>> {
     if !is_reachable(model, &Vector3::new(0.0, 0.0, z)) {
         return None;
     }
@@ -307,7 +320,12 @@ pub struct UsableCylinder {
 /// z_2 = −S sα − √(l² − (R + a − S cα − b)²). `None` where a root is imaginary.
 fn eq18_heights(g: &Geometry, radius: f64) -> Option<(f64, f64)> {
     let (sa, ca) = g.rail_angle.sin_cos();
-    let (a, b, l, s) = (g.base_radius, g.platform_radius, g.leg_length, g.half_stroke);
+    let (a, b, l, s) = (
+        g.base_radius,
+        g.platform_radius,
+        g.leg_length,
+        g.half_stroke,
+    );
     let top_arg = l * l - (radius - a - s * ca + b).powi(2);
     let bottom_arg = l * l - (radius + a - s * ca - b).powi(2);
     if top_arg < 0.0 || bottom_arg < 0.0 {
@@ -402,7 +420,14 @@ impl Default for CylinderSearch {
 
 /// Largest reachable height step from `z_start` upward (`direction` = 1) or downward (−1)
 /// on one column, assuming z_start is reachable.
-fn column_extent(model: &RobotModel, x: f64, y: f64, z_start: f64, direction: f64, limit: f64) -> f64 {
+fn column_extent(
+    model: &RobotModel,
+    x: f64,
+    y: f64,
+    z_start: f64,
+    direction: f64,
+    limit: f64,
+) -> f64 {
     let step = 1e-3;
     let mut inside = z_start;
     let mut distance = 0.0;
@@ -454,7 +479,10 @@ fn cylinder_heights_at(
 /// Direct numerical search of the largest-volume vertical cylinder on the z axis inscribed in
 /// the reachable workspace under both limits: for each R the tallest cylinder through the
 /// middle of the axis column, then golden-section search over R.
-pub fn usable_cylinder_search(model: &RobotModel, search: &CylinderSearch) -> Result<UsableCylinder, ModelError> {
+pub fn usable_cylinder_search(
+    model: &RobotModel,
+    search: &CylinderSearch,
+) -> Result<UsableCylinder, ModelError> {
     let bounds = workspace_bounds(model);
     let limit = bounds.max.z - bounds.min.z;
     let axis = column_intervals(model, 0.0, 0.0, bounds.min.z, bounds.max.z, 400);

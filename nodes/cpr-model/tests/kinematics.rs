@@ -6,7 +6,9 @@ mod common;
 use common::{prototype, reachable_point};
 use cpr_model::kinematics::{forward_kinematics_from_screw_angles, screw_angles_at};
 use cpr_model::limits::{limit_margins, ujoint_angles};
-use cpr_model::{forward_kinematics, inverse_kinematics, Geometry, ModelError, RobotModel, RobotParams};
+use cpr_model::{
+    forward_kinematics, inverse_kinematics, Geometry, ModelError, RobotModel, RobotParams,
+};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
@@ -86,7 +88,10 @@ fn raising_all_nuts_raises_the_platform_and_tilts_the_legs_in_their_plane() {
     let expected = tilt(0.130 + 0.05 * g.rail_angle.cos()) - tilt(0.130);
     for angles in ujoint_angles(model, &c) {
         assert!(angles[0].abs() < 1e-9);
-        assert!((angles[1].abs() - expected).abs() < 1e-9, "{angles:?} vs {expected}");
+        assert!(
+            (angles[1].abs() - expected).abs() < 1e-9,
+            "{angles:?} vs {expected}"
+        );
     }
 }
 
@@ -113,7 +118,8 @@ fn unreachable_targets_are_errors() {
 
 #[test]
 fn impossible_geometries_are_rejected_with_the_parameter_named() {
-    let cases: [(&str, fn(&mut Geometry)); 8] = [
+    type Breakage = fn(&mut Geometry);
+    let cases: [(&str, Breakage); 8] = [
         ("geometry.leg_length", |g| g.leg_length = 0.12),
         ("geometry.leg_length", |g| g.leg_length = 0.13),
         ("geometry.rail_angle", |g| g.rail_angle = -0.1),
@@ -135,7 +141,10 @@ fn impossible_geometries_are_rejected_with_the_parameter_named() {
     params.dynamics.nut_mass = -1.0;
     assert!(matches!(
         RobotModel::new(params),
-        Err(ModelError::InvalidParameter { name: "dynamics.nut_mass", .. })
+        Err(ModelError::InvalidParameter {
+            name: "dynamics.nut_mass",
+            ..
+        })
     ));
     // The boundary values of α are buildable robots (both are constraint-singular).
     for alpha in [0.0, std::f64::consts::FRAC_PI_2] {
@@ -144,10 +153,16 @@ fn impossible_geometries_are_rejected_with_the_parameter_named() {
         assert!(RobotModel::new(params).is_ok());
     }
     let message = RobotModel::new(RobotParams {
-        geometry: Geometry { leg_length: 0.1, ..Geometry::prototype() },
+        geometry: Geometry {
+            leg_length: 0.1,
+            ..Geometry::prototype()
+        },
         ..RobotParams::prototype()
     })
     .unwrap_err()
     .to_string();
-    assert!(message.contains("geometry.leg_length") && message.contains("|a − b|"), "{message}");
+    assert!(
+        message.contains("geometry.leg_length") && message.contains("|a − b|"),
+        "{message}"
+    );
 }

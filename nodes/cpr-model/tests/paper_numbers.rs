@@ -11,8 +11,16 @@ const MM: f64 = 1e-3;
 #[test]
 fn usable_cylinder_of_eq18_is_the_papers() {
     let u = usable_cylinder_closed_form(&cpr_model::Geometry::prototype()).unwrap();
-    assert!((u.radius - 45.7 * MM).abs() <= 0.3 * MM, "R = {} mm", u.radius / MM);
-    assert!((u.height - 48.9 * MM).abs() <= 0.3 * MM, "H = {} mm", u.height / MM);
+    assert!(
+        (u.radius - 45.7 * MM).abs() <= 0.3 * MM,
+        "R = {} mm",
+        u.radius / MM
+    );
+    assert!(
+        (u.height - 48.9 * MM).abs() <= 0.3 * MM,
+        "H = {} mm",
+        u.height / MM
+    );
     assert!((u.volume - std::f64::consts::PI * u.radius.powi(2) * u.height).abs() < 1e-15);
 }
 
@@ -23,7 +31,12 @@ fn usable_cylinder_at_the_maximum_of_eq18_volume() {
     let u = usable_cylinder_closed_form(&g).unwrap();
     let volume = |r: f64| {
         let (sa, ca) = g.rail_angle.sin_cos();
-        let (a, b, l, s) = (g.base_radius, g.platform_radius, g.leg_length, g.half_stroke);
+        let (a, b, l, s) = (
+            g.base_radius,
+            g.platform_radius,
+            g.leg_length,
+            g.half_stroke,
+        );
         let z1 = s * sa - (l * l - (r - a - s * ca + b).powi(2)).sqrt();
         let z2 = -s * sa - (l * l - (r + a - s * ca - b).powi(2)).sqrt();
         std::f64::consts::PI * r * r * (z1 - z2)
@@ -37,8 +50,14 @@ fn direct_search_finds_the_same_cylinder_as_eq18() {
     let model = RobotModel::prototype();
     let closed = usable_cylinder_closed_form(model.geometry()).unwrap();
     let searched = usable_cylinder_search(&model, &CylinderSearch::default()).unwrap();
-    assert!((searched.radius - closed.radius).abs() < 0.3 * MM, "{searched:?} vs {closed:?}");
-    assert!((searched.height - closed.height).abs() < 0.1 * MM, "{searched:?} vs {closed:?}");
+    assert!(
+        (searched.radius - closed.radius).abs() < 0.3 * MM,
+        "{searched:?} vs {closed:?}"
+    );
+    assert!(
+        (searched.height - closed.height).abs() < 0.1 * MM,
+        "{searched:?} vs {closed:?}"
+    );
     assert!((searched.z_top - closed.z_top).abs() < 0.1 * MM);
 }
 
@@ -65,7 +84,8 @@ fn prototype_yaml_holds_tables_one_and_two() {
     for name in PARAMETER_NAMES {
         assert!(values.contains_key(name), "{name} missing from {path}");
     }
-    let params = RobotParams::from_lookup(|name| values.get(name).and_then(|v| v.as_f64())).unwrap();
+    let params =
+        RobotParams::from_lookup(|name| values.get(name).and_then(|v| v.as_f64())).unwrap();
     let table = RobotParams::prototype();
     let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
     let (g, t) = (params.geometry, table.geometry);

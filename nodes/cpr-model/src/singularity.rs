@@ -135,20 +135,26 @@ pub fn homogeneous_overall_jacobian(
 }
 
 /// Conditioning index μ = 1/κ(J_oh) = σ_min / σ_max (eq 15), in [0, 1]; 0 at any singularity.
+///
+/// σ² are the eigenvalues of the symmetric 6×6 Gram matrix J_ohᵀ J_oh (several times faster
+/// than a 6×6 SVD; relative accuracy of μ is ~1e-8 / μ, ample for μ-based limits).
 pub fn conditioning_index(model: &RobotModel, configuration: &Configuration) -> f64 {
     match homogeneous_overall_jacobian(model, configuration) {
         None => 0.0,
-        Some(joh) => {
-            let sv = joh.singular_values();
-            let (min, max) = sv.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| {
-                (lo.min(s), hi.max(s))
-            });
-            if max > 0.0 && min.is_finite() {
-                (min / max).clamp(0.0, 1.0)
-            } else {
-                0.0
-            }
-        }
+        Some(joh) => conditioning_of(&joh),
+    }
+}
+
+/// σ_min / σ_max of a 6×6 matrix, from the eigenvalues of its Gram matrix.
+pub fn conditioning_of(matrix: &Matrix6<f64>) -> f64 {
+    let eigenvalues = (matrix.transpose() * matrix).symmetric_eigenvalues();
+    let (min, max) = eigenvalues
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
+    if max > 0.0 && min.is_finite() {
+        (min.max(0.0) / max).sqrt().clamp(0.0, 1.0)
+    } else {
+        0.0
     }
 }
 

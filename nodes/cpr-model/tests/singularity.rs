@@ -77,11 +77,11 @@ proptest! {
         let c = inverse_kinematics(model, &p).unwrap();
         let report = classify(model, &c, 1e-6);
         prop_assert!(report.conditioning_index > 0.0 && report.conditioning_index <= 1.0);
-        // μ = σ_min/σ_max, cross-checked with the eigenvalues of J_ohᵀ J_oh.
+        // μ = σ_min/σ_max, cross-checked with an SVD of J_oh.
         let joh = homogeneous_overall_jacobian(model, &c).unwrap();
-        let eigen = (joh.transpose() * joh).symmetric_eigen().eigenvalues;
-        let mu = (eigen.min() / eigen.max()).sqrt();
-        prop_assert!((mu - report.conditioning_index).abs() < 1e-9, "{mu} vs {}", report.conditioning_index);
+        let sv = joh.singular_values();
+        let mu = sv.min() / sv.max();
+        prop_assert!((mu - report.conditioning_index).abs() < 1e-8, "{mu} vs {}", report.conditioning_index);
         prop_assert!(report.kinds.is_regular());
         for m in [report.inverse_margin, report.architecture_margin, report.constraint_margin] {
             prop_assert!(m > 0.0 && m <= 1.0 + 1e-12);

@@ -1,0 +1,364 @@
+//! Starting a node the way `ros2 run` / `ros2 launch` expect: environment, `--ros-args`,
+//! parameter files, declared parameters with ROS 2 parameter services, named topics.
+
+use crate::environment::{DdsEnvironment, EnvironmentError};
+use crate::logging::Logger;
+use crate::params_bridge::{to_cpr_value, to_ros_value};
+use crate::qos::{service_profile, TopicRole};
+use cpr_msgs::{RosMessage, RosService};
+use cpr_params::{
+    configure_node, NodeIdentity, ParamValue, ParameterDeclaration, ParameterStore, RosArgs,
+    SetupError, UndeclaredPolicy,
+};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Server, ServiceMapping,
+    ServiceTypeName, Subscription,
+};
+use serde::{de::DeserializeOwned, Serialize};
+use std::fmt;
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::{Arc, Mutex};
+use tokio::sync::mpsc;
+
+/// What a node declares about itself before it starts.
+pub struct NodeSpec {
+    /// Default node name (`-r __node:=` overrides it).
+    pub default_name: &'static str,
+    /// Default namespace (`-r __ns:=` overrides it).
+    pub default_namespace: &'static str,
+    /// Every parameter the node reads, with type, default, range and mutability.
+    pub parameters: Vec<ParameterDeclaration>,
+    /// What to do with parameters of a params file that the node does not declare.
+    pub undeclared: UndeclaredPolicy,
+}
+
+/// Why a node could not start. Displays as one line; nodes exit with code 2 on it.
+#[derive(Debug)]
+pub enum StartupError {
+    Environment(EnvironmentError),
+    Setup(SetupError),
+    Dds(String),
+    Name(String),
+}
+
+impl fmt::Display for StartupError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StartupError::Environment(e) => e.fmt(f),
+            StartupError::Setup(e) => e.fmt(f),
+            StartupError::Dds(e) => write!(f, "DDS: {e}"),
+            StartupError::Name(e) => write!(f, "name: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for StartupError {}
+
+impl From<EnvironmentError> for StartupError {
+    fn from(e: EnvironmentError) -> Self {
+        StartupError::Environment(e)
+    }
+}
+
+impl From<SetupError> for StartupError {
+    fn from(e: SetupError) -> Self {
+        StartupError::Setup(e)
+    }
+}
+
+/// A service server for service type `S`.
+pub type ServiceServer<S> =
+    Server<crate::Wire<<S as RosService>::Request>, crate::Wire<<S as RosService>::Response>>;
+/// A service client for service type `S`.
+pub type ServiceClient<S> = ros2_client::Client<
+    crate::Wire<<S as RosService>::Request>,
+    crate::Wire<<S as RosService>::Response>,
+>;
+
+/// A parameter change accepted through the parameter services (`ros2 param set`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterChange {
+    pub name: String,
+    pub value: ParamValue,
+}
+
+/// A running ROS 2 node: the ros2-client node, its identity, parameters and logger.
+pub struct RosNode {
+    node: Node,
+    // Kept so the DDS participant lives as long as the node and is dropped after it.
+    _context: Context,
+    pub identity: NodeIdentity,
+    pub args: RosArgs,
+    pub environment: DdsEnvironment,
+    parameters: Arc<Mutex<ParameterStore>>,
+    changes: Option<mpsc::UnboundedReceiver<ParameterChange>>,
+    logger: Logger,
+    spinner: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RosNode {
+    /// Starts a node from the process's command line and environment.
+    pub fn start(spec: NodeSpec) -> Result<RosNode, StartupError> {
+        let argv: Vec<String> = std::env::args().collect();
+        Self::start_with(spec, &argv, DdsEnvironment::from_process()?)
+    }
+
+    /// Starts a node from explicit arguments (argv[0] first) and environment.
+    pub fn start_with(
+        spec: NodeSpec,
+        argv: &[String],
+        environment: DdsEnvironment,
+    ) -> Result<RosNode, StartupError> {
+        let configured = configure_node(
+            argv,
+            spec.default_name,
+            spec.default_namespace,
+            spec.parameters,
+            spec.undeclared,
+        )?;
+        let mut builder =
+            ros2_client::dds::rustdds::DomainParticipantBuilder::new(environment.domain_id);
+        if environment.loopback_only() {
+            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        }
+        let participant = builder
+            .build()
+            .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+        let context = Context::from_domain_participant(participant)
+            .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+
+        let store = Arc::new(Mutex::new(configured.store));
+        let (change_tx, change_rx) = mpsc::unbounded_channel();
+        let mut options = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true);
+        {
+            let locked = store
+                .lock()
+                .map_err(|_| StartupError::Dds("parameter store poisoned".into()))?;
+            for (name, value) in locked.values() {
+                options = options.declare_parameter(&name, to_ros_value(&value));
+            }
+        }
+        let validator_store = Arc::clone(&store);
+        options = options.parameter_validator(Box::new(move |name, value| {
+            let value = to_cpr_value(value)
+                .ok_or_else(|| format!("parameter '{name}': unsupported value type"))?;
+            let store = validator_store
+                .lock()
+                .map_err(|_| "parameter store poisoned".to_string())?;
+            if store.get(name) == Some(&value) {
+                // ros2-client runs the validator on the declared values at start-up too.
+                return Ok(());
+            }
+            let mut trial = store.clone();
+            trial.set(name, value).map_err(|e| e.reason)
+        }));
+        let action_store = Arc::clone(&store);
+        options = options.parameter_set_action(Box::new(move |name, value| {
+            let value = to_cpr_value(value)
+                .ok_or_else(|| format!("parameter '{name}': unsupported value type"))?;
+            let mut store = action_store
+                .lock()
+                .map_err(|_| "parameter store poisoned".to_string())?;
+            if store.get(name) == Some(&value) {
+                return Ok(());
+            }
+            store.set(name, value.clone()).map_err(|e| e.reason)?;
+            drop(store);
+            // The receiver may be gone (a node that ignores changes); the value is stored anyway.
+            let _ = change_tx.send(ParameterChange {
+                name: name.to_string(),
+                value,
+            });
+            Ok(())
+        }));
+
+        let node_name = NodeName::new(&configured.identity.namespace, &configured.identity.name)
+            .map_err(|e| StartupError::Name(format!("{e:?}")))?;
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+        let spinner = node
+            .spinner()
+            .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+        let spinner_thread = std::thread::Builder::new()
+            .name("ros-spinner".into())
+            .spawn(move || {
+                let _ = futures::executor::block_on(spinner.spin());
+            })
+            .map_err(|e| StartupError::Dds(format!("spinner thread: {e}")))?;
+        let level = configured.args.log_level;
+        let logger = Logger::new(node.logging_handle(), &configured.identity, level);
+        Ok(RosNode {
+            node,
+            _context: context,
+            identity: configured.identity,
+            args: configured.args,
+            environment,
+            parameters: store,
+            changes: Some(change_rx),
+            logger,
+            spinner: Some(spinner_thread),
+        })
+    }
+
+    /// The node's logger (stderr and /rosout).
+    pub fn logger(&self) -> Logger {
+        self.logger.clone()
+    }
+
+    /// Fully qualified node name, e.g. `/cpr/cpr_controller`.
+    pub fn fully_qualified_name(&self) -> String {
+        self.node.fully_qualified_name()
+    }
+
+    /// Current value of a declared parameter.
+    pub fn parameter(&self, name: &str) -> Option<ParamValue> {
+        self.parameters
+            .lock()
+            .ok()
+            .and_then(|s| s.get(name).cloned())
+    }
+
+    /// A declared double parameter (integers converted).
+    pub fn parameter_f64(&self, name: &str) -> Option<f64> {
+        self.parameter(name).and_then(|v| v.as_f64())
+    }
+
+    /// All current parameter values.
+    pub fn parameter_values(&self) -> std::collections::BTreeMap<String, ParamValue> {
+        self.parameters
+            .lock()
+            .map(|s| s.values())
+            .unwrap_or_default()
+    }
+
+    /// Parameter changes accepted at run time; take it once and poll it in the main loop.
+    pub fn take_parameter_changes(&mut self) -> Option<mpsc::UnboundedReceiver<ParameterChange>> {
+        self.changes.take()
+    }
+
+    /// Resolves a topic or service name against namespace, node name and `-r` remaps.
+    pub fn resolve_name(&self, name: &str) -> Result<Name, StartupError> {
+        let full = self
+            .args
+            .resolve_topic(name, &self.identity)
+            .map_err(|e| StartupError::Name(e.to_string()))?;
+        Name::parse(&full).map_err(|e| StartupError::Name(format!("'{full}': {e:?}")))
+    }
+
+    fn topic<M: RosMessage>(
+        &self,
+        name: &str,
+        role: TopicRole,
+    ) -> Result<ros2_client::dds::rustdds::Topic, StartupError> {
+        let resolved = self.resolve_name(name)?;
+        self.node
+            .create_topic(&resolved, message_type_name(M::ROS_NAME), &role.profile())
+            .map_err(|e| StartupError::Dds(format!("topic {name}: {e:?}")))
+    }
+
+    /// A publisher on `name` (relative names land in the node's namespace) with the role's QoS.
+    pub fn publisher<M: RosMessage + Serialize>(
+        &mut self,
+        name: &str,
+        role: TopicRole,
+    ) -> Result<Publisher<M>, StartupError> {
+        let topic = self.topic::<M>(name, role)?;
+        self.node
+            .create_publisher(&topic, Some(role.profile()))
+            .map_err(|e| StartupError::Dds(format!("publisher {name}: {e:?}")))
+    }
+
+    /// A subscription on `name` with the role's QoS.
+    pub fn subscription<M: RosMessage + DeserializeOwned>(
+        &mut self,
+        name: &str,
+        role: TopicRole,
+    ) -> Result<Subscription<M>, StartupError> {
+        let topic = self.topic::<M>(name, role)?;
+        self.node
+            .create_subscription(&topic, Some(role.profile()))
+            .map_err(|e| StartupError::Dds(format!("subscription {name}: {e:?}")))
+    }
+
+    /// A service server on `name` for service type `S`.
+    pub fn service<S: RosService>(&mut self, name: &str) -> Result<ServiceServer<S>, StartupError> {
+        let resolved = self.resolve_name(name)?;
+        let (package, kind) = split_ros_name(S::ROS_NAME);
+        self.node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &resolved,
+                &ServiceTypeName::new(package, kind),
+                service_profile(),
+                service_profile(),
+            )
+            .map_err(|e| StartupError::Dds(format!("service {name}: {e:?}")))
+    }
+
+    /// A service client on `name` for service type `S`.
+    pub fn client<S: RosService>(&mut self, name: &str) -> Result<ServiceClient<S>, StartupError> {
+        let resolved = self.resolve_name(name)?;
+        let (package, kind) = split_ros_name(S::ROS_NAME);
+        self.node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &resolved,
+                &ServiceTypeName::new(package, kind),
+                service_profile(),
+                service_profile(),
+            )
+            .map_err(|e| StartupError::Dds(format!("client {name}: {e:?}")))
+    }
+
+    /// The underlying ros2-client node, for what this wrapper does not cover.
+    pub fn inner(&mut self) -> &mut Node {
+        &mut self.node
+    }
+
+    /// Stops the spinner and drops the node and its DDS participant, so that RustDDS
+    /// announces the departure to the other participants.
+    pub fn shutdown(mut self) {
+        self.node.stop_spinner();
+        if let Some(handle) = self.spinner.take() {
+            let _ = handle.join();
+        }
+    }
+}
+
+/// `sensor_msgs/msg/JointState` → (`sensor_msgs`, `JointState`).
+fn split_ros_name(ros_name: &str) -> (&str, &str) {
+    let mut parts = ros_name.split('/');
+    let package = parts.next().unwrap_or_default();
+    let kind = parts.next_back().unwrap_or_default();
+    (package, kind)
+}
+
+/// ros2-client's type name for a ROS 2 message name.
+pub fn message_type_name(ros_name: &str) -> MessageTypeName {
+    let (package, kind) = split_ros_name(ros_name);
+    MessageTypeName::new(package, kind)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_names_split_into_package_and_type() {
+        assert_eq!(
+            split_ros_name("sensor_msgs/msg/JointState"),
+            ("sensor_msgs", "JointState")
+        );
+        assert_eq!(
+            split_ros_name("std_srvs/srv/Trigger"),
+            ("std_srvs", "Trigger")
+        );
+        assert_eq!(
+            message_type_name("cpr_msgs/msg/CprStatus").dds_msg_type(),
+            "cpr_msgs::msg::dds_::CprStatus_"
+        );
+    }
+}

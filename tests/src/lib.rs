@@ -1,0 +1,157 @@
+//! Support for the cross-process tests: private network namespaces, child processes that are
+//! killed when the test ends (also when it fails), and the paths of the built binaries.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
+}
+
+/// A binary (or example) built by `cargo test --workspace` in the same target directory.
+pub fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap_or_default();
+    // target/<profile>/deps/<test> → target/<profile>
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    for candidate in [
+        profile_dir.join(name),
+        profile_dir.join("examples").join(name),
+    ] {
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    panic!(
+        "{name} is not built in {}: run `cargo test --workspace` (which builds every binary and example)",
+        profile_dir.display()
+    );
+}
+
+fn netns_script() -> PathBuf {
+    repo_root().join("tests/support/netns")
+}
+
+/// A named network namespace with only loopback (multicast routed on it); deleted on drop.
+pub struct NetNs {
+    pub name: String,
+}
+
+impl NetNs {
+    pub fn new(label: &str) -> NetNs {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let name = format!(
+            "cpr-{label}-{}-{}",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::SeqCst)
+        );
+        let status = Command::new(netns_script())
+            .args(["create", &name])
+            .status()
+            .expect("run tests/support/netns");
+        assert!(
+            status.success(),
+            "could not create network namespace {name} (the tests need root)"
+        );
+        NetNs { name }
+    }
+
+    /// A command that runs `program` inside this namespace.
+    pub fn command(&self, program: impl AsRef<std::ffi::OsStr>) -> Command {
+        let mut c = Command::new(netns_script());
+        c.arg("exec").arg(&self.name).arg(program);
+        c
+    }
+}
+
+impl Drop for NetNs {
+    fn drop(&mut self) {
+        let _ = Command::new(netns_script())
+            .args(["delete", &self.name])
+            .status();
+    }
+}
+
+/// A child process killed (SIGKILL) and reaped when dropped.
+pub struct ChildGuard {
+    pub child: Option<Child>,
+    pub label: String,
+}
+
+impl ChildGuard {
+    pub fn spawn(label: &str, mut command: Command) -> ChildGuard {
+        let child = command
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("spawn {label}: {e}"));
+        ChildGuard {
+            child: Some(child),
+            label: label.into(),
+        }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map(|c| c.id()).unwrap_or(0)
+    }
+
+    /// Sends a signal (by number) to the child.
+    pub fn signal(&self, signal: i32) {
+        let _ = Command::new("kill")
+            .arg(format!("-{signal}"))
+            .arg(self.pid().to_string())
+            .status();
+    }
+
+    /// Waits up to `timeout` for the child to exit; returns its output, or kills it.
+    pub fn wait_with_timeout(mut self, timeout: Duration) -> Option<Output> {
+        let mut child = self.child.take()?;
+        let start = Instant::now();
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) => return child.wait_with_output().ok(),
+                Ok(None) if start.elapsed() < timeout => {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                _ => {
+                    let _ = child.kill();
+                    let out = child.wait_with_output().ok();
+                    if let Some(o) = &out {
+                        eprintln!(
+                            "{} timed out; stderr:\n{}",
+                            self.label,
+                            String::from_utf8_lossy(&o.stderr)
+                        );
+                    }
+                    return None;
+                }
+            }
+        }
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// `python3` with the repository's peers; `tests/support/<script>`.
+pub fn python_peer(ns: &NetNs, script: &str) -> Command {
+    let mut c = ns.command("python3");
+    c.arg(repo_root().join("tests/support").join(script));
+    c
+}

@@ -7,6 +7,7 @@
 //! A node's main loop is a tokio task that selects over its subscriptions, timers, parameter
 //! changes and [`shutdown_signal`]; see `examples/minimal_node.rs`.
 
+pub mod diagnostics;
 pub mod environment;
 pub mod logging;
 pub mod node;
@@ -15,6 +16,7 @@ pub mod qos;
 pub mod shutdown;
 pub mod time;
 
+pub use diagnostics::{Diagnostics, Level, Status};
 pub use environment::{DdsEnvironment, DiscoveryRange};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};

@@ -31,3 +31,11 @@ string fault_reason
 
 # Age of the joint measurement used in this cycle (s).
 float64 measurement_age
+
+# Estimated load torque at each screw that the model does not explain (N m): what the
+# disturbance observer sees, e.g. the chest pushing back.
+float64[] disturbance_effort
+
+# Estimated external force on the platform from the environment (N, frame cpr_base,
+# +z pushes the platform up), from the load torques through the model (J^T).
+geometry_msgs/Vector3 external_force

@@ -56,6 +56,10 @@ pub struct ControllerState {
     pub fault_reason: String,
     /// Age of the joint measurement used (s).
     pub measurement_age: f64,
+    /// Estimated load torque not explained by the model (N m).
+    pub disturbance_effort: Vec<f64>,
+    /// Estimated external force on the platform (N, cpr_base; +z pushes up).
+    pub external_force: Vector3,
 }
 crate::ros_message!(ControllerState, "cpr_msgs/msg/ControllerState");
 

@@ -158,6 +158,8 @@ fn controller_state() -> ControllerState {
         fault: true,
         fault_reason: "joint states stale (4 cycles)".into(),
         measurement_age: 0.004,
+        disturbance_effort: vec![0.12, 0.125, 0.13],
+        external_force: Vector3 { x: 1.5, y: -2.0, z: 412.25 },
     }
 }
 

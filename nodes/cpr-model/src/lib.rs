@@ -25,6 +25,7 @@ pub mod limits;
 pub mod model;
 pub mod params;
 pub mod singularity;
+pub mod trajectory;
 pub mod workspace;
 
 pub use error::ModelError;

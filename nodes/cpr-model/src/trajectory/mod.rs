@@ -1,0 +1,2 @@
+//! Trajectory generation: CPR compressions by current guidelines and the paper's test
+//! trajectory (eq 33).

@@ -50,7 +50,7 @@ pub struct ControlOutput {
     pub position_error: Vector3<f64>,
     /// θ̇_d − θ̇ (rad/s).
     pub velocity_error: Vector3<f64>,
-    /// M̂ θ̈_d + ĉ θ̇ + Ĝ (N·m).
+    /// M̂ θ̈_d + ĉ θ̇ + Ĝ (+ τ_load) (N·m).
     pub feedforward: Vector3<f64>,
     /// M̂ (K_D ė + K_P e) (N·m).
     pub feedback: Vector3<f64>,
@@ -69,7 +69,29 @@ pub fn computed_torque(
     gains: &PdGains,
     torque_limit: &Vector3<f64>,
 ) -> Result<ControlOutput, ModelError> {
+    computed_torque_with_load(
+        model,
+        measured,
+        setpoint,
+        gains,
+        torque_limit,
+        &Vector3::zeros(),
+    )
+}
+
+/// [`computed_torque`] plus a load torque the model does not contain (e.g. a disturbance
+/// observer's estimate of the chest), added to the feed-forward before saturation:
+/// τ = M̂ u + ĉ θ̇ + Ĝ + τ_load.
+pub fn computed_torque_with_load(
+    model: &RobotModel,
+    measured: &ScrewState,
+    setpoint: &ScrewSetpoint,
+    gains: &PdGains,
+    torque_limit: &Vector3<f64>,
+    load_torque: &Vector3<f64>,
+) -> Result<ControlOutput, ModelError> {
     let all_finite = [
+        load_torque,
         &setpoint.angle,
         &setpoint.rate,
         &setpoint.acceleration,
@@ -94,7 +116,7 @@ pub fn computed_torque(
     let position_error = setpoint.angle - measured.angle;
     let velocity_error = setpoint.rate - measured.rate;
     let pd = gains.kd.component_mul(&velocity_error) + gains.kp.component_mul(&position_error);
-    let feedforward = dynamics.torque(&measured.rate, &setpoint.acceleration);
+    let feedforward = dynamics.torque(&measured.rate, &setpoint.acceleration) + load_torque;
     let feedback = dynamics.mass * pd;
     let unclamped = feedforward + feedback;
     let mut torque = Vector3::zeros();

@@ -24,7 +24,9 @@ pub mod kinematics;
 pub mod limits;
 pub mod model;
 pub mod params;
+pub mod setpoint;
 pub mod singularity;
+pub mod tracking;
 pub mod trajectory;
 pub mod workspace;
 

@@ -13,6 +13,7 @@ pub mod logging;
 pub mod node;
 pub mod params_bridge;
 pub mod qos;
+pub mod robot;
 pub mod shutdown;
 pub mod time;
 
@@ -21,6 +22,7 @@ pub use environment::{DdsEnvironment, DiscoveryRange};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};
 pub use qos::TopicRole;
+pub use robot::{robot_model, robot_parameter_declarations};
 pub use shutdown::{exit_bad_input, shutdown_signal, EXIT_BAD_INPUT};
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,26 @@
+# The whole stack on the simulated DCT0040; `cpr-launch sim` runs this file.
+# Variables: ${run_dir} (a fresh directory of this run), ${params} (the parameter file),
+# ${trajectory_mode}, ${auto_start} (from --mode), ${mode}.
+nodes:
+  - name: dct0040-sim
+    executable: dct0040-sim
+    args: [--link, "${run_dir}/dct0040", --params, "${params}", --chest-height, "-0.128"]
+    ready: {file: "${run_dir}/dct0040", timeout: 10}
+  - name: bridge
+    executable: cpr-dct0040-bridge
+    args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040"]
+    ready: {log: " up", timeout: 15}
+  - name: ik
+    executable: cpr-ik
+    args: [--ros-args, --params-file, "${params}"]
+    ready: {log: " up", timeout: 15}
+  - name: controller
+    executable: cpr-controller
+    args: [--ros-args, --params-file, "${params}"]
+    ready: {log: " up", timeout: 15}
+  - name: trajectory
+    executable: cpr-trajectory
+    args: [--ros-args, --params-file, "${params}", -p, "mode:=${trajectory_mode}", -p, "auto_start:=${auto_start}"]
+    ready: {log: " up", timeout: 15}
+# Safe order: no new setpoints, then zero torque, then the link, then the robot.
+stop_order: [trajectory, controller, ik, bridge, dct0040-sim]

@@ -1,0 +1,287 @@
+//! The launch file: which executables to start, with which arguments, how to tell each is up,
+//! and in which order to stop them. YAML, documented in launch-scripts/README.md.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::time::Duration;
+use yaml_rust2::{Yaml, YamlLoader};
+
+/// How to tell that a started node is up.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Readiness {
+    /// A line of its output (stdout or stderr) contains this text.
+    LogContains(String),
+    /// This path exists (e.g. the simulator's serial link).
+    FileExists(String),
+    /// Up as soon as started.
+    Started,
+}
+
+/// One entry of the launch file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeEntry {
+    pub name: String,
+    pub executable: String,
+    pub args: Vec<String>,
+    pub ready: Readiness,
+    pub ready_timeout: Duration,
+    /// Restart the node when it dies instead of stopping the set.
+    pub restart: bool,
+    /// How long to wait for it to exit after SIGINT before SIGKILL.
+    pub stop_timeout: Duration,
+}
+
+/// A parsed launch file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchFile {
+    pub nodes: Vec<NodeEntry>,
+    /// Names in the order they are stopped; nodes not listed stop after these, last started first.
+    pub stop_order: Vec<String>,
+}
+
+/// A launch-file error: one line naming the file, the entry and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchError {
+    pub source: String,
+    pub key: String,
+    pub reason: String,
+}
+
+impl fmt::Display for LaunchError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}: {}", self.source, self.key, self.reason)
+    }
+}
+
+impl std::error::Error for LaunchError {}
+
+/// Replaces `${name}` by its value; an unknown variable is an error.
+pub fn substitute(text: &str, variables: &BTreeMap<String, String>) -> Result<String, String> {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(start) = rest.find("${") {
+        out.push_str(&rest[..start]);
+        let after = &rest[start + 2..];
+        let end = after
+            .find('}')
+            .ok_or_else(|| format!("unclosed '${{' in '{text}'"))?;
+        let name = &after[..end];
+        let value = variables
+            .get(name)
+            .ok_or_else(|| format!("unknown variable '${{{name}}}'"))?;
+        out.push_str(value);
+        rest = &after[end + 1..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
+fn seconds(value: &Yaml) -> Option<Duration> {
+    let s = match value {
+        Yaml::Real(r) => r.parse::<f64>().ok()?,
+        Yaml::Integer(i) => *i as f64,
+        _ => return None,
+    };
+    (s.is_finite() && s >= 0.0).then(|| Duration::from_secs_f64(s))
+}
+
+fn scalar(value: &Yaml) -> Option<String> {
+    match value {
+        Yaml::String(s) => Some(s.clone()),
+        Yaml::Integer(i) => Some(i.to_string()),
+        Yaml::Real(r) => Some(r.clone()),
+        Yaml::Boolean(b) => Some(b.to_string()),
+        _ => None,
+    }
+}
+
+impl LaunchFile {
+    /// Parses launch-file text, substituting `${variables}` in every string.
+    pub fn parse(
+        text: &str,
+        source: &str,
+        variables: &BTreeMap<String, String>,
+    ) -> Result<LaunchFile, LaunchError> {
+        let err = |key: &str, reason: String| LaunchError {
+            source: source.to_string(),
+            key: key.to_string(),
+            reason,
+        };
+        let docs = YamlLoader::load_from_str(text).map_err(|e| err("yaml", e.to_string()))?;
+        let root = docs
+            .first()
+            .ok_or_else(|| err("yaml", "empty file".into()))?;
+        let sub = |key: &str, s: &str| substitute(s, variables).map_err(|r| err(key, r));
+        let nodes_yaml = root["nodes"]
+            .as_vec()
+            .ok_or_else(|| err("nodes", "missing list of nodes".into()))?;
+        let mut nodes = Vec::new();
+        for (i, entry) in nodes_yaml.iter().enumerate() {
+            let key = format!("nodes[{i}]");
+            let name = scalar(&entry["name"]).ok_or_else(|| err(&key, "missing 'name'".into()))?;
+            let key = format!("nodes[{i}] ({name})");
+            let executable = scalar(&entry["executable"])
+                .ok_or_else(|| err(&key, "missing 'executable'".into()))?;
+            let args = match &entry["args"] {
+                Yaml::BadValue | Yaml::Null => Vec::new(),
+                Yaml::Array(items) => items
+                    .iter()
+                    .map(|a| {
+                        scalar(a).ok_or_else(|| err(&key, "args must be strings or numbers".into()))
+                    })
+                    .map(|a| a.and_then(|a| sub(&key, &a)))
+                    .collect::<Result<Vec<_>, _>>()?,
+                _ => return Err(err(&key, "args must be a list".into())),
+            };
+            let ready_yaml = &entry["ready"];
+            let ready = if let Some(text) = scalar(&ready_yaml["log"]) {
+                Readiness::LogContains(sub(&key, &text)?)
+            } else if let Some(path) = scalar(&ready_yaml["file"]) {
+                Readiness::FileExists(sub(&key, &path)?)
+            } else if matches!(ready_yaml, Yaml::BadValue | Yaml::Null) {
+                Readiness::Started
+            } else {
+                return Err(err(
+                    &key,
+                    "ready must be {log: TEXT} or {file: PATH}".into(),
+                ));
+            };
+            let ready_timeout = match &ready_yaml["timeout"] {
+                Yaml::BadValue => Duration::from_secs(20),
+                v => seconds(v)
+                    .ok_or_else(|| err(&key, "ready.timeout must be seconds ≥ 0".into()))?,
+            };
+            let restart = match &entry["restart"] {
+                Yaml::BadValue => false,
+                Yaml::Boolean(b) => *b,
+                _ => return Err(err(&key, "restart must be true or false".into())),
+            };
+            let stop_timeout = match &entry["stop_timeout"] {
+                Yaml::BadValue => Duration::from_secs(3),
+                v => seconds(v)
+                    .ok_or_else(|| err(&key, "stop_timeout must be seconds ≥ 0".into()))?,
+            };
+            if nodes.iter().any(|n: &NodeEntry| n.name == name) {
+                return Err(err(&key, "duplicate node name".into()));
+            }
+            nodes.push(NodeEntry {
+                name,
+                executable: sub(&key, &executable)?,
+                args,
+                ready,
+                ready_timeout,
+                restart,
+                stop_timeout,
+            });
+        }
+        if nodes.is_empty() {
+            return Err(err("nodes", "no nodes to launch".into()));
+        }
+        let stop_order = match &root["stop_order"] {
+            Yaml::BadValue | Yaml::Null => Vec::new(),
+            Yaml::Array(items) => items
+                .iter()
+                .map(|n| {
+                    let n = scalar(n)
+                        .ok_or_else(|| err("stop_order", "names must be strings".into()))?;
+                    if nodes.iter().any(|e| e.name == n) {
+                        Ok(n)
+                    } else {
+                        Err(err("stop_order", format!("unknown node '{n}'")))
+                    }
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+            _ => return Err(err("stop_order", "must be a list of node names".into())),
+        };
+        Ok(LaunchFile { nodes, stop_order })
+    }
+
+    /// Node names in stopping order: `stop_order` first, then the rest, last started first.
+    pub fn stopping_sequence(&self) -> Vec<String> {
+        let mut order = self.stop_order.clone();
+        for node in self.nodes.iter().rev() {
+            if !order.contains(&node.name) {
+                order.push(node.name.clone());
+            }
+        }
+        order
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vars() -> BTreeMap<String, String> {
+        BTreeMap::from([
+            ("run_dir".to_string(), "/tmp/r".to_string()),
+            ("mode".to_string(), "cpr".to_string()),
+        ])
+    }
+
+    #[test]
+    fn parses_nodes_readiness_and_stop_order() {
+        let text = r#"
+nodes:
+  - name: sim
+    executable: dct0040-sim
+    args: [--link, "${run_dir}/link", --speed, 1]
+    ready: {file: "${run_dir}/link", timeout: 5}
+  - name: trajectory
+    executable: cpr-trajectory
+    args: [--mode, "${mode}"]
+    ready: {log: " up"}
+    restart: true
+stop_order: [trajectory]
+"#;
+        let f = LaunchFile::parse(text, "t.yaml", &vars()).unwrap();
+        assert_eq!(f.nodes[0].args, ["--link", "/tmp/r/link", "--speed", "1"]);
+        assert_eq!(
+            f.nodes[0].ready,
+            Readiness::FileExists("/tmp/r/link".into())
+        );
+        assert_eq!(f.nodes[0].ready_timeout, Duration::from_secs(5));
+        assert_eq!(f.nodes[1].ready, Readiness::LogContains(" up".into()));
+        assert!(f.nodes[1].restart && !f.nodes[0].restart);
+        assert_eq!(f.stopping_sequence(), ["trajectory", "sim"]);
+    }
+
+    #[test]
+    fn errors_name_the_file_entry_and_reason() {
+        let cases = [
+            ("nodes: []", "no nodes"),
+            ("nodes:\n  - executable: x", "missing 'name'"),
+            (
+                "nodes:\n  - name: a\n    executable: x\n    args: [\"${nope}\"]",
+                "unknown variable",
+            ),
+            (
+                "nodes:\n  - name: a\n    executable: x\nstop_order: [b]",
+                "unknown node 'b'",
+            ),
+            (
+                "nodes:\n  - name: a\n    executable: x\n  - name: a\n    executable: y",
+                "duplicate",
+            ),
+            ("nodes: [", "yaml"),
+        ];
+        for (text, expected) in cases {
+            let e = LaunchFile::parse(text, "bad.yaml", &vars())
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("bad.yaml: ") && e.contains(expected),
+                "{text}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn substitution() {
+        assert_eq!(
+            substitute("${run_dir}/x-${mode}", &vars()).unwrap(),
+            "/tmp/r/x-cpr"
+        );
+        assert!(substitute("${run_dir", &vars()).is_err());
+    }
+}

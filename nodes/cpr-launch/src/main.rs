@@ -1,0 +1,168 @@
+//! `cpr-launch`: starts the node set of a launch file in order, waits until each is up,
+//! prefixes every line a node prints with its name, shows a live status line, and stops the
+//! set in a safe order (trajectory, controller to zero torque, IK, bridge, simulator) on
+//! Ctrl-C, SIGTERM, at `--duration`, or when a node dies (unless its entry restarts it).
+//!
+//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]`
+//! runs launch-scripts/sim.yaml (built in) on the simulated DCT0040;
+//! `cpr-launch FILE [--duration S]` runs any launch file.
+
+mod launch_file;
+mod supervisor;
+
+use clap::{Parser, Subcommand};
+use launch_file::LaunchFile;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Duration;
+
+const PROGRAM: &str = "cpr-launch";
+/// The launch file of `cpr-launch sim`.
+const SIM_LAUNCH: &str = include_str!("../../../launch-scripts/sim.yaml");
+/// The parameters `cpr-launch sim` uses when no `--params` is given.
+const SIM_PARAMS: &str = include_str!("../../../params/sim.yaml");
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "cpr-launch",
+    version,
+    about = "Start, watch and stop the CPR robot node set"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// The whole stack on the simulated DCT0040 (dct0040-sim, bridge, IK, controller, trajectory).
+    Sim {
+        /// cpr: find the chest, lock the start, compress; paper-trajectory: eq 33; idle: wait.
+        #[arg(long, default_value = "cpr", value_parser = ["cpr", "paper-trajectory", "idle"])]
+        mode: String,
+        /// Stop safely after this many seconds and exit 0.
+        #[arg(long, value_name = "S", value_parser = parse_duration)]
+        duration: Option<Duration>,
+        /// Record every topic to a rosbag2 MCAP bag in DIR.
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
+        /// ROS 2 parameter file for every node (default: params/sim.yaml, built in).
+        #[arg(long, value_name = "F")]
+        params: Option<PathBuf>,
+    },
+    /// Any launch file (YAML, see launch-scripts/README.md).
+    #[command(external_subcommand)]
+    File(Vec<String>),
+}
+
+fn parse_duration(text: &str) -> Result<Duration, String> {
+    let s: f64 = text
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number of seconds"))?;
+    if s.is_finite() && s > 0.0 {
+        Ok(Duration::from_secs_f64(s))
+    } else {
+        Err(format!("'{text}': must be > 0 seconds"))
+    }
+}
+
+fn bad_input(message: impl std::fmt::Display) -> ! {
+    eprintln!("{PROGRAM}: {message}");
+    std::process::exit(2)
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let run_dir = std::env::temp_dir().join(format!("cpr-launch-{}", std::process::id()));
+    if let Err(e) = std::fs::create_dir_all(&run_dir) {
+        bad_input(format!("cannot create {}: {e}", run_dir.display()));
+    }
+    let mut variables = BTreeMap::from([("run_dir".to_string(), run_dir.display().to_string())]);
+    let (text, source, duration, params_path) = match cli.command {
+        Command::Sim {
+            mode,
+            duration,
+            record,
+            params,
+        } => {
+            if let Some(dir) = record {
+                bad_input(format!(
+                    "--record {}: the recorder (cpr-recorder) is not part of this build yet",
+                    dir.display()
+                ));
+            }
+            let params_path = match params {
+                Some(p) => {
+                    if let Err(e) = cpr_params_check(&p) {
+                        bad_input(e);
+                    }
+                    p
+                }
+                None => {
+                    let p = run_dir.join("sim.yaml");
+                    if let Err(e) = std::fs::write(&p, SIM_PARAMS) {
+                        bad_input(format!("cannot write {}: {e}", p.display()));
+                    }
+                    p
+                }
+            };
+            let (trajectory_mode, auto_start) = match mode.as_str() {
+                "cpr" => ("continuous", "true"),
+                "paper-trajectory" => ("paper-trajectory", "false"),
+                _ => ("idle", "false"),
+            };
+            variables.insert("mode".into(), mode.clone());
+            variables.insert("trajectory_mode".into(), trajectory_mode.into());
+            variables.insert("auto_start".into(), auto_start.into());
+            variables.insert("params".into(), params_path.display().to_string());
+            (
+                SIM_LAUNCH.to_string(),
+                "launch-scripts/sim.yaml".to_string(),
+                duration,
+                Some(params_path),
+            )
+        }
+        Command::File(args) => {
+            let mut iter = args.into_iter();
+            let file = iter.next().unwrap_or_default();
+            let mut duration = None;
+            while let Some(arg) = iter.next() {
+                match arg.as_str() {
+                    "--duration" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--duration needs a value"));
+                        duration = Some(
+                            parse_duration(&value)
+                                .unwrap_or_else(|e| bad_input(format!("--duration {e}"))),
+                        );
+                    }
+                    other => bad_input(format!(
+                        "unexpected argument '{other}' after the launch file"
+                    )),
+                }
+            }
+            let text = std::fs::read_to_string(&file)
+                .unwrap_or_else(|e| bad_input(format!("{file}: {e}")));
+            let dir = PathBuf::from(&file)
+                .parent()
+                .map(PathBuf::from)
+                .unwrap_or_default();
+            variables.insert("launch_dir".into(), dir.display().to_string());
+            (text, file, duration, None)
+        }
+    };
+    let launch = LaunchFile::parse(&text, &source, &variables).unwrap_or_else(|e| bad_input(e));
+    let code = supervisor::run(launch, duration, params_path);
+    let _ = std::fs::remove_dir_all(&run_dir);
+    std::process::exit(code);
+}
+
+/// A params file must exist and parse before anything starts.
+fn cpr_params_check(path: &std::path::Path) -> Result<(), String> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("--params {}: {e}", path.display()))?;
+    yaml_rust2::YamlLoader::load_from_str(&text)
+        .map_err(|e| format!("--params {}: {e}", path.display()))?;
+    Ok(())
+}

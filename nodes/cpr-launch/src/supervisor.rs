@@ -1,0 +1,437 @@
+//! Running the set: start in order and wait for each to be up, watch for deaths, stop in the
+//! safe order, and show a one-line live status from /cpr/status and /cpr/controller_state.
+
+use crate::launch_file::{LaunchFile, NodeEntry, Readiness};
+use cpr_msgs::{ControllerState, CprStatus};
+use cpr_ros::{DdsEnvironment, NodeSpec, RosNode, TopicRole};
+use futures::StreamExt;
+use std::io::{BufRead, BufReader, IsTerminal, Write};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A line a node printed.
+struct Line {
+    node: String,
+    text: String,
+}
+
+struct Running {
+    entry: NodeEntry,
+    child: Child,
+    restarts: u32,
+}
+
+/// What the status line shows.
+#[derive(Default, Clone)]
+struct Snapshot {
+    status: Option<CprStatus>,
+    controller: Option<ControllerState>,
+}
+
+/// Where an executable of the set is: next to this launcher (a cargo target dir or an
+/// install prefix), else on PATH.
+fn resolve_executable(name: &str) -> PathBuf {
+    if name.contains('/') {
+        return PathBuf::from(name);
+    }
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf))
+    {
+        let candidate = dir.join(name);
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    PathBuf::from(name)
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe {
+        libc::kill(child.id() as i32, sig);
+    }
+}
+
+fn spawn(entry: &NodeEntry, lines: &mpsc::Sender<Line>) -> Result<Child, String> {
+    let mut command = Command::new(resolve_executable(&entry.executable));
+    command
+        .args(&entry.args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    // If the launcher dies, its nodes get SIGINT and stop in their own safe way.
+    // SAFETY: prctl is async-signal-safe; called between fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGINT);
+            Ok(())
+        });
+    }
+    let mut child = command
+        .spawn()
+        .map_err(|e| format!("cannot start {} ({}): {e}", entry.name, entry.executable))?;
+    for (stream, is_err) in [
+        (
+            child
+                .stdout
+                .take()
+                .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+            false,
+        ),
+        (
+            child
+                .stderr
+                .take()
+                .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+            true,
+        ),
+    ] {
+        let Some(stream) = stream else { continue };
+        let name = entry.name.clone();
+        let sender = lines.clone();
+        std::thread::spawn(move || {
+            for text in BufReader::new(stream).lines().map_while(Result::ok) {
+                let _ = is_err;
+                if sender
+                    .send(Line {
+                        node: name.clone(),
+                        text,
+                    })
+                    .is_err()
+                {
+                    break;
+                }
+            }
+        });
+    }
+    Ok(child)
+}
+
+/// Prints a node's line with its name, keeping the live status line at the bottom.
+struct Console {
+    tty: bool,
+    status_shown: bool,
+}
+
+impl Console {
+    fn line(&mut self, text: &str) {
+        let mut out = std::io::stdout().lock();
+        if self.tty && self.status_shown {
+            let _ = write!(out, "\r\x1b[K");
+            self.status_shown = false;
+        }
+        let _ = writeln!(out, "{text}");
+    }
+
+    fn status(&mut self, text: &str) {
+        let mut out = std::io::stdout().lock();
+        if self.tty {
+            let _ = write!(out, "\r\x1b[K{text}");
+            self.status_shown = true;
+        } else {
+            let _ = writeln!(out, "{text}");
+        }
+        let _ = out.flush();
+    }
+}
+
+fn status_text(snapshot: &Snapshot, nut_travel_per_radian: f64) -> String {
+    let mut parts = Vec::new();
+    match &snapshot.status {
+        Some(s) => {
+            parts.push(format!("mode {}", s.mode));
+            parts.push(format!("phase {}", s.phase));
+            parts.push(format!("compressions {}", s.compressions_done));
+            parts.push(format!("rate {:.1}/min", s.rate_per_min));
+            parts.push(format!("depth {:.1} mm", s.depth_m * 1e3));
+            if s.estop {
+                parts.push("E-STOP".into());
+            }
+        }
+        None => parts.push("waiting for /cpr/status".into()),
+    }
+    if let Some(c) = &snapshot.controller {
+        let worst = c.position_error.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        parts.push(format!(
+            "tracking {:.3} mm",
+            worst * nut_travel_per_radian * 1e3
+        ));
+        parts.push(format!("force {:.0} N", c.external_force.z));
+        if c.fault {
+            parts.push(format!("FAULT {}", c.fault_reason));
+        }
+    }
+    format!("[cpr-launch] {}", parts.join(" | "))
+}
+
+/// Subscribes to the status topics in a thread of its own (a DDS participant of the launcher).
+fn start_status_listener(snapshot: Arc<Mutex<Snapshot>>, stop: Arc<std::sync::atomic::AtomicBool>) {
+    std::thread::spawn(move || {
+        let Ok(runtime) = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+        else {
+            return;
+        };
+        runtime.block_on(async move {
+            let Ok(environment) = DdsEnvironment::from_process() else {
+                return;
+            };
+            let spec = NodeSpec {
+                default_name: "cpr_launch",
+                default_namespace: "/cpr",
+                parameters: Vec::new(),
+                undeclared: cpr_params::UndeclaredPolicy::IgnoreFromWildcardBlocks,
+            };
+            let Ok(mut node) = RosNode::start_with(spec, &["cpr-launch".to_string()], environment)
+            else {
+                return;
+            };
+            let (Ok(status), Ok(controller)) = (
+                node.subscription::<CprStatus>("status", TopicRole::Latched),
+                node.subscription::<ControllerState>("controller_state", TopicRole::Stream),
+            ) else {
+                return;
+            };
+            let status_stream = status.async_stream();
+            let controller_stream = controller.async_stream();
+            tokio::pin!(status_stream, controller_stream);
+            let mut tick = tokio::time::interval(Duration::from_millis(100));
+            loop {
+                tokio::select! {
+                    Some(Ok((s, _))) = status_stream.next() => {
+                        if let Ok(mut snap) = snapshot.lock() { snap.status = Some(s); }
+                    }
+                    Some(Ok((c, _))) = controller_stream.next() => {
+                        if let Ok(mut snap) = snapshot.lock() { snap.controller = Some(c); }
+                    }
+                    _ = tick.tick() => {
+                        if stop.load(std::sync::atomic::Ordering::SeqCst) { break; }
+                    }
+                }
+            }
+            node.shutdown();
+        });
+    });
+}
+
+fn is_ready(entry: &NodeEntry, seen_lines: &[String]) -> bool {
+    match &entry.ready {
+        Readiness::Started => true,
+        Readiness::FileExists(path) => Path::new(path).exists(),
+        Readiness::LogContains(text) => seen_lines.iter().any(|l| l.contains(text.as_str())),
+    }
+}
+
+/// Stops the running nodes in the launch file's order: SIGINT, then SIGKILL after the timeout.
+fn stop_all(
+    running: &mut Vec<Running>,
+    order: &[String],
+    console: &mut Console,
+    lines: &mpsc::Receiver<Line>,
+) {
+    for name in order {
+        let Some(index) = running.iter().position(|r| &r.entry.name == name) else {
+            continue;
+        };
+        let mut node = running.remove(index);
+        if matches!(node.child.try_wait(), Ok(Some(_))) {
+            continue;
+        }
+        signal(&node.child, libc::SIGINT);
+        let deadline = Instant::now() + node.entry.stop_timeout;
+        loop {
+            drain(lines, console, &mut Vec::new());
+            match node.child.try_wait() {
+                Ok(Some(status)) => {
+                    console.line(&format!(
+                        "[cpr-launch] {} stopped ({status})",
+                        node.entry.name
+                    ));
+                    break;
+                }
+                _ if Instant::now() >= deadline => {
+                    let _ = node.child.kill();
+                    let _ = node.child.wait();
+                    console.line(&format!(
+                        "[cpr-launch] {} did not stop in time: killed",
+                        node.entry.name
+                    ));
+                    break;
+                }
+                _ => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+    drain(lines, console, &mut Vec::new());
+}
+
+/// Prints pending lines with their node's name; keeps them for readiness checks.
+fn drain(lines: &mpsc::Receiver<Line>, console: &mut Console, seen: &mut Vec<(String, String)>) {
+    while let Ok(line) = lines.try_recv() {
+        console.line(&format!("[{}] {}", line.node, line.text));
+        seen.push((line.node, line.text));
+        if seen.len() > 10_000 {
+            seen.drain(..5_000);
+        }
+    }
+}
+
+/// Runs the set until a stop; returns the exit code (0 after a requested stop, 1 after a failure).
+pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBuf>) -> i32 {
+    let mut console = Console {
+        tty: std::io::stdout().is_terminal(),
+        status_shown: false,
+    };
+    let nut_travel_per_radian = params
+        .as_deref()
+        .and_then(|p| cpr_params::ParameterFile::load(p).ok())
+        .and_then(|f| {
+            f.parameters_for("/cpr/cpr_launch")
+                .get("dynamics.screw_lead")
+                .and_then(|v| v.as_f64())
+        })
+        .unwrap_or(0.003)
+        / (2.0 * std::f64::consts::PI);
+    if !install_stop_handlers() {
+        console.line("[cpr-launch] warning: cannot install signal handlers");
+    }
+    let (line_tx, line_rx) = mpsc::channel::<Line>();
+    let order = launch.stopping_sequence();
+    let mut running: Vec<Running> = Vec::new();
+    let mut seen: Vec<(String, String)> = Vec::new();
+
+    for entry in &launch.nodes {
+        console.line(&format!("[cpr-launch] starting {}", entry.name));
+        let child = match spawn(entry, &line_tx) {
+            Ok(c) => c,
+            Err(e) => {
+                console.line(&format!("[cpr-launch] {e}"));
+                stop_all(&mut running, &order, &mut console, &line_rx);
+                return 1;
+            }
+        };
+        running.push(Running {
+            entry: entry.clone(),
+            child,
+            restarts: 0,
+        });
+        let deadline = Instant::now() + entry.ready_timeout;
+        loop {
+            drain(&line_rx, &mut console, &mut seen);
+            let own: Vec<String> = seen
+                .iter()
+                .filter(|(n, _)| n == &entry.name)
+                .map(|(_, t)| t.clone())
+                .collect();
+            if is_ready(entry, &own) {
+                console.line(&format!("[cpr-launch] {} is up", entry.name));
+                break;
+            }
+            let last = running.last_mut().map(|r| r.child.try_wait());
+            if let Some(Ok(Some(status))) = last {
+                console.line(&format!(
+                    "[cpr-launch] {} exited while starting ({status}); stopping the set",
+                    entry.name
+                ));
+                running.pop();
+                stop_all(&mut running, &order, &mut console, &line_rx);
+                return 1;
+            }
+            if Instant::now() >= deadline || stop_requested() {
+                console.line(&format!(
+                    "[cpr-launch] {} not up within {:?}; stopping the set",
+                    entry.name, entry.ready_timeout
+                ));
+                stop_all(&mut running, &order, &mut console, &line_rx);
+                return 1;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    let snapshot = Arc::new(Mutex::new(Snapshot::default()));
+    let listener_stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    start_status_listener(Arc::clone(&snapshot), Arc::clone(&listener_stop));
+    let started = Instant::now();
+    let mut last_status = Instant::now();
+    let mut code = 0;
+    loop {
+        drain(&line_rx, &mut console, &mut seen);
+        seen.clear();
+        if stop_requested() {
+            console.line("[cpr-launch] stop requested: stopping the set in safe order");
+            break;
+        }
+        if duration.is_some_and(|d| started.elapsed() >= d) {
+            console.line("[cpr-launch] duration reached: stopping the set in safe order");
+            break;
+        }
+        let mut died = None;
+        for (i, node) in running.iter_mut().enumerate() {
+            if let Ok(Some(status)) = node.child.try_wait() {
+                died = Some((i, status));
+                break;
+            }
+        }
+        if let Some((i, status)) = died {
+            let name = running[i].entry.name.clone();
+            if running[i].entry.restart {
+                console.line(&format!("[cpr-launch] {name} died ({status}): restarting"));
+                match spawn(&running[i].entry, &line_tx) {
+                    Ok(child) => {
+                        running[i].child = child;
+                        running[i].restarts += 1;
+                    }
+                    Err(e) => {
+                        console.line(&format!("[cpr-launch] {e}; stopping the set"));
+                        code = 1;
+                        break;
+                    }
+                }
+            } else {
+                console.line(&format!(
+                    "[cpr-launch] {name} died ({status}): stopping the set in safe order"
+                ));
+                running.remove(i);
+                code = 1;
+                break;
+            }
+        }
+        if last_status.elapsed() >= Duration::from_millis(if console.tty { 250 } else { 1000 }) {
+            last_status = Instant::now();
+            let snap = snapshot.lock().map(|s| s.clone()).unwrap_or_default();
+            console.status(&status_text(&snap, nut_travel_per_radian));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    listener_stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    stop_all(&mut running, &order, &mut console, &line_rx);
+    console.line(&format!("[cpr-launch] all stopped (exit {code})"));
+    code
+}
+
+/// Set by SIGINT / SIGTERM.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_stop_signal(_: i32) {
+    STOP.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+fn install_stop_handlers() -> bool {
+    [libc::SIGINT, libc::SIGTERM].iter().all(|sig| {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        let previous =
+            unsafe { libc::signal(*sig, on_stop_signal as *const () as libc::sighandler_t) };
+        previous != libc::SIG_ERR
+    })
+}
+
+fn stop_requested() -> bool {
+    STOP.load(std::sync::atomic::Ordering::SeqCst)
+}

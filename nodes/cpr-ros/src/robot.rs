@@ -1,0 +1,43 @@
+//! The robot-model parameters every node that does kinematics or dynamics declares
+//! (`geometry.*`, `dynamics.*` of params/prototype.yaml), and the model built from them.
+
+use crate::node::RosNode;
+use cpr_model::params::PARAMETER_NAMES;
+use cpr_model::{ModelError, RobotModel, RobotParams};
+use cpr_params::ParameterDeclaration;
+
+/// Read-only declarations of the 14 model parameters, with the prototype's values as defaults.
+pub fn robot_parameter_declarations() -> Vec<ParameterDeclaration> {
+    let p = RobotParams::prototype();
+    let (g, d) = (p.geometry, p.dynamics);
+    let defaults = [
+        g.base_radius,
+        g.platform_radius,
+        g.leg_length,
+        g.rail_angle,
+        g.twist_angle,
+        g.half_stroke,
+        g.ujoint_limit,
+        d.platform_mass,
+        d.nut_mass,
+        d.leg_mass,
+        d.screw_lead,
+        d.screw_pitch_diameter,
+        d.screw_friction_coefficient,
+        d.gravity,
+    ];
+    PARAMETER_NAMES
+        .iter()
+        .zip(defaults)
+        .map(|(name, default)| {
+            ParameterDeclaration::new(*name, default)
+                .description("robot model (SI units; see params/prototype.yaml)")
+                .read_only()
+        })
+        .collect()
+}
+
+/// The robot model from the node's parameters (validated).
+pub fn robot_model(node: &RosNode) -> Result<RobotModel, ModelError> {
+    RobotModel::new(RobotParams::from_lookup(|name| node.parameter_f64(name))?)
+}

@@ -155,3 +155,132 @@ pub fn python_peer(ns: &NetNs, script: &str) -> Command {
     c.arg(repo_root().join("tests/support").join(script));
     c
 }
+
+/// The robot stack's processes in one namespace: simulator, bridge, IK, controller (and the
+/// trajectory when asked), started in order like `cpr-launch sim`, each killed on drop.
+pub struct Stack {
+    pub ns: NetNs,
+    pub run_dir: PathBuf,
+    pub processes: Vec<ChildGuard>,
+}
+
+impl Stack {
+    /// Starts simulator → bridge → IK → controller with `params/sim.yaml` plus `extra` `-p`
+    /// overrides per node (node label → arguments after --ros-args).
+    pub fn start(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
+        let ns = NetNs::new(label);
+        let run_dir =
+            std::env::temp_dir().join(format!("cpr-stack-{}-{}", label, std::process::id()));
+        let _ = std::fs::remove_dir_all(&run_dir);
+        std::fs::create_dir_all(&run_dir).expect("run dir");
+        let params = repo_root().join("params/sim.yaml").display().to_string();
+        let link = run_dir.join("dct0040");
+        let mut stack = Stack {
+            ns,
+            run_dir: run_dir.clone(),
+            processes: Vec::new(),
+        };
+        let mut sim = stack.ns.command(binary("dct0040-sim"));
+        sim.args([
+            "--link",
+            &link.display().to_string(),
+            "--params",
+            &params,
+            "--control",
+        ])
+        .arg(run_dir.join("control.sock"))
+        .args(sim_args);
+        stack.processes.push(ChildGuard::spawn("dct0040-sim", sim));
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while !link.exists() {
+            assert!(
+                Instant::now() < deadline,
+                "simulator link {} did not appear",
+                link.display()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        for (name, node_label) in [
+            ("cpr-dct0040-bridge", "bridge"),
+            ("cpr-ik", "ik"),
+            ("cpr-controller", "controller"),
+        ] {
+            let mut c = stack.ns.command(binary(name));
+            c.args(["--ros-args", "--params-file", &params]);
+            if node_label == "bridge" {
+                c.args(["-p", &format!("port:={}", link.display())]);
+            }
+            for (who, args) in extra {
+                if *who == node_label {
+                    c.args(*args);
+                }
+            }
+            stack.processes.push(ChildGuard::spawn(node_label, c));
+        }
+        stack
+    }
+
+    /// The process started under `label`.
+    pub fn process(&mut self, label: &str) -> Option<&mut ChildGuard> {
+        self.processes.iter_mut().find(|p| p.label == label)
+    }
+
+    /// Runs `cpr-probe` with `args` inside the stack's namespace and returns its JSON lines.
+    pub fn probe(&self, args: &[&str], timeout: Duration) -> Vec<serde_json::Value> {
+        let mut c = self.ns.command(binary("cpr-probe"));
+        c.args(args);
+        let out =
+            ChildGuard::spawn("cpr-probe", c).wait_with_timeout(timeout + Duration::from_secs(5));
+        out.map(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .filter_map(|l| serde_json::from_str(l).ok())
+                .collect()
+        })
+        .unwrap_or_default()
+    }
+
+    /// Echoes `count` messages of `topic`.
+    pub fn echo(
+        &self,
+        topic: &str,
+        kind: &str,
+        count: usize,
+        timeout_s: f64,
+    ) -> Vec<serde_json::Value> {
+        self.probe(
+            &[
+                "echo",
+                topic,
+                kind,
+                "--count",
+                &count.to_string(),
+                "--timeout",
+                &timeout_s.to_string(),
+            ],
+            Duration::from_secs_f64(timeout_s),
+        )
+    }
+
+    /// One line of the simulator's control socket (`state` gives the true plant state).
+    pub fn sim_command(&self, command: &str) -> Option<serde_json::Value> {
+        use std::io::{BufRead, BufReader, Write};
+        let mut stream =
+            std::os::unix::net::UnixStream::connect(self.run_dir.join("control.sock")).ok()?;
+        stream.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+        writeln!(stream, "{command}").ok()?;
+        let mut line = String::new();
+        BufReader::new(stream).read_line(&mut line).ok()?;
+        serde_json::from_str(&line).ok()
+    }
+}
+
+impl Drop for Stack {
+    fn drop(&mut self) {
+        // Stop in the safe order of the launcher: last started first.
+        while let Some(p) = self.processes.pop() {
+            drop(p);
+        }
+        let _ = std::fs::remove_dir_all(&self.run_dir);
+    }
+}

@@ -276,9 +276,18 @@ impl Controller {
             }
         };
         self.observer.bandwidth = self.settings.observer_bandwidth;
-        let load = self
-            .observer
-            .update(measurement_time, &screw.rate, &effort, &dynamics);
+        // A screw at exactly zero torque is locked (or the drive is off): the lead screw's
+        // friction carries the load then, and the model's residual is not a disturbance.
+        let load = if effort.iter().any(|t| *t == 0.0) {
+            self.observer.reset();
+            Vector3::zeros()
+        } else {
+            let limit = self.settings.torque_limit;
+            let estimate = self
+                .observer
+                .update(measurement_time, &screw.rate, &effort, &dynamics);
+            Vector3::from_fn(|i, _| estimate[i].clamp(-limit[i], limit[i]))
+        };
         let compensation = if self.settings.load_compensation {
             load
         } else {
@@ -306,6 +315,36 @@ impl Controller {
                 age,
             ),
         }
+    }
+}
+
+/// Logs fault onsets at most once a second, counting the ones in between.
+#[derive(Default)]
+struct RateLimitedLog {
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl RateLimitedLog {
+    fn report(&mut self, log: &cpr_ros::Logger, text: &str) {
+        let now = Instant::now();
+        if self
+            .last
+            .is_some_and(|t| now.duration_since(t) < Duration::from_secs(1))
+        {
+            self.suppressed += 1;
+            return;
+        }
+        if self.suppressed > 0 {
+            log.error(&format!(
+                "{text} (and {} more fault onsets in the last second)",
+                self.suppressed
+            ));
+        } else {
+            log.error(text);
+        }
+        self.last = Some(now);
+        self.suppressed = 0;
     }
 }
 
@@ -414,6 +453,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     watchdog.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut report = tokio::time::interval(Duration::from_secs(1));
     let mut last_fault: Option<Fault> = None;
+    let mut fault_log = RateLimitedLog::default();
     let mut last_force = Vector3::zeros();
     loop {
         tokio::select! {
@@ -436,12 +476,9 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                 let _ = states.publish(state_message(state.header.stamp, &out, &fault, age, &load, &force));
                 last_force = force;
                 if fault != last_fault {
-                    match &fault {
-                        Some(f) => {
-                            controller.faults += 1;
-                            log.error(&format!("fault: {}; commanding zero torque", f.reason()));
-                        }
-                        None => log.info("fault cleared"),
+                    if let Some(f) = &fault {
+                        controller.faults += 1;
+                        fault_log.report(&log, &format!("fault: {}; commanding zero torque", f.reason()));
                     }
                     last_fault = fault;
                 }
@@ -465,7 +502,8 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                     let _ = efforts.publish(effort_message(&Vector3::zeros()));
                     if std::mem::discriminant(&fault) != std::mem::discriminant(&last_fault) || last_fault.is_none() {
                         controller.faults += 1;
-                        log.error(&format!("{}: commanding zero torque", fault.as_ref().map(Fault::reason).unwrap_or_default()));
+                        let reason = fault.as_ref().map(Fault::reason).unwrap_or_default();
+                        fault_log.report(&log, &format!("{reason}: commanding zero torque"));
                     }
                     controller.observer.reset();
                     last_fault = fault;

@@ -1,0 +1,616 @@
+//! cpr-dct0040-bridge against the simulated DCT0040 (dct0040-sim) on a pty, with the
+//! bridge's probe node (`bridge_probe` example) publishing commands and recording joint
+//! states and /diagnostics. Every DDS process runs in a private network namespace.
+//!
+//! Build first (same target dir):
+//! `cargo build -p cpr-dct0040-bridge --bins --examples -p dct0040-sim`
+
+use cpr_integration_tests::{binary, NetNs};
+use serde_json::Value;
+use std::fs::File;
+use std::io::{BufRead, BufReader, Write};
+use std::os::unix::net::UnixStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// The tests measure rates and latencies: one at a time.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// A child process with stdout/stderr in files, killed on drop.
+struct Proc {
+    child: Child,
+    label: String,
+    stderr: PathBuf,
+}
+
+impl Proc {
+    fn spawn(label: &str, mut cmd: Command, dir: &Path) -> Proc {
+        let stdout = dir.join(format!("{label}.out"));
+        let stderr = dir.join(format!("{label}.err"));
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(File::create(&stdout).unwrap())
+            .stderr(File::create(&stderr).unwrap())
+            .spawn()
+            .unwrap_or_else(|e| panic!("spawn {label}: {e}"));
+        Proc {
+            child,
+            label: label.into(),
+            stderr,
+        }
+    }
+
+    fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+
+    fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let start = Instant::now();
+        loop {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return Some(s);
+            }
+            if start.elapsed() > timeout {
+                eprintln!("{} timed out; stderr:\n{}", self.label, self.stderr());
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+struct Rig {
+    ns: NetNs,
+    dir: PathBuf,
+    sim: Option<Proc>,
+    bridge: Option<Proc>,
+}
+
+impl Rig {
+    fn new(label: &str) -> Rig {
+        let dir = std::env::temp_dir().join(format!("bridge-sim-{label}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Rig {
+            ns: NetNs::new(label),
+            dir,
+            sim: None,
+            bridge: None,
+        }
+    }
+
+    fn link(&self) -> PathBuf {
+        self.dir.join("ttyDCT")
+    }
+
+    fn start_sim(&mut self, extra: &[&str]) {
+        let mut c = Command::new(binary("dct0040-sim"));
+        c.arg("--link")
+            .arg(self.link())
+            .arg("--control")
+            .arg(self.dir.join("ctl"))
+            .args(extra);
+        self.sim = Some(Proc::spawn("sim", c, &self.dir));
+        let start = Instant::now();
+        while !self.link().exists() {
+            assert!(
+                start.elapsed() < Duration::from_secs(5),
+                "simulator did not create its link: {}",
+                self.sim.as_ref().map(|s| s.stderr()).unwrap_or_default()
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    fn start_bridge(&mut self, params: &[&str]) {
+        let mut c = self.ns.command(binary("cpr-dct0040-bridge"));
+        c.arg("--ros-args")
+            .arg("-p")
+            .arg(format!("port:={}", self.link().display()));
+        for p in params {
+            c.arg("-p").arg(p);
+        }
+        self.bridge = Some(Proc::spawn("bridge", c, &self.dir));
+    }
+
+    /// Starts the probe; `finish` waits for it and parses its lines.
+    fn start_probe(&self, args: &[&str]) -> (Proc, PathBuf) {
+        let out = self.dir.join("probe.jsonl");
+        let mut c = self.ns.command(binary("bridge_probe"));
+        c.args(args).arg("--out").arg(&out);
+        (Proc::spawn("probe", c, &self.dir), out)
+    }
+
+    fn probe(&self, args: &[&str], duration_s: f64) -> Vec<Value> {
+        let (probe, out) = self.start_probe(args);
+        finish(probe, &out, duration_s)
+    }
+
+    /// One command on the simulator's control socket; its one-line answer.
+    fn sim_command(&self, command: &str) -> String {
+        let mut s = UnixStream::connect(self.dir.join("ctl")).expect("control socket");
+        s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        writeln!(s, "{command}").unwrap();
+        let mut line = String::new();
+        BufReader::new(s).read_line(&mut line).unwrap();
+        line
+    }
+
+    fn sim_state(&self) -> Value {
+        let line = self.sim_command("state");
+        serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line}"))
+    }
+
+    fn bridge_stderr(&self) -> String {
+        self.bridge.as_ref().map(|b| b.stderr()).unwrap_or_default()
+    }
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        self.bridge.take();
+        self.sim.take();
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        } else {
+            eprintln!("logs kept in {}", self.dir.display());
+        }
+    }
+}
+
+fn finish(mut probe: Proc, out: &Path, duration_s: f64) -> Vec<Value> {
+    let status = probe.wait(Duration::from_secs_f64(duration_s + 20.0));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "probe failed: {}",
+        probe.stderr()
+    );
+    let text = std::fs::read_to_string(out).unwrap_or_default();
+    text.lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+fn of_kind<'a>(lines: &'a [Value], kind: &str) -> Vec<&'a Value> {
+    lines.iter().filter(|l| l["kind"] == kind).collect()
+}
+
+fn diags<'a>(lines: &'a [Value], component: &str) -> Vec<&'a Value> {
+    let name = format!("cpr_dct0040_bridge: {component}");
+    lines
+        .iter()
+        .filter(|l| l["kind"] == "diag" && l["name"] == name.as_str())
+        .collect()
+}
+
+fn num(v: &Value) -> f64 {
+    match v {
+        Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
+        Value::String(s) => s.parse().unwrap_or(f64::NAN),
+        _ => f64::NAN,
+    }
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    [num(&v[0]), num(&v[1]), num(&v[2])]
+}
+
+fn summary(lines: &[Value]) -> &Value {
+    lines
+        .iter()
+        .rev()
+        .find(|l| l["kind"] == "summary")
+        .expect("summary line")
+}
+
+#[test]
+fn joint_states_flow_at_about_1khz_at_the_default_baud() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("rate");
+    rig.start_sim(&[]);
+    rig.start_bridge(&[]);
+    let lines = rig.probe(&["--duration", "4", "--print-states"], 4.0);
+    let s = summary(&lines);
+    let rate = num(&s["rate_hz_last2s"]);
+    eprintln!("joint_states rate over the last 2 s: {rate:.1} Hz; summary {s}");
+    assert!(
+        rate >= 900.0,
+        "joint_states at {rate} Hz; bridge:\n{}",
+        rig.bridge_stderr()
+    );
+
+    let states = of_kind(&lines, "js");
+    let last = states.last().expect("joint states");
+    assert_eq!(
+        last["name"],
+        serde_json::json!(["screw_1", "screw_2", "screw_3"])
+    );
+    assert_eq!(last["frame_id"], "");
+    // Stamped with the time the reply arrived: close to the receiver's clock, increasing.
+    let lag = num(&last["wall"]) - num(&last["stamp"]);
+    assert!((0.0..0.05).contains(&lag), "stamp lag {lag}");
+    let stamps: Vec<f64> = states.iter().map(|j| num(&j["stamp"])).collect();
+    assert!(
+        stamps.windows(2).all(|w| w[1] >= w[0]),
+        "stamps not monotonic"
+    );
+    // At rest with zero torque (no controller): the screws stay locked at home.
+    assert!(
+        vec3(&last["position"]).iter().all(|p| p.abs() < 1e-3),
+        "{last}"
+    );
+    assert!(vec3(&last["effort"]).iter().all(|e| *e == 0.0), "{last}");
+
+    let link = diags(&lines, "serial link");
+    let l = link.last().expect("serial link diagnostics");
+    for key in [
+        "frames_ok",
+        "crc_errors",
+        "garbage_bytes",
+        "timeouts",
+        "reconnects",
+        "cycle_time_us_p50",
+        "cycle_time_us_max",
+    ] {
+        assert!(l["values"].get(key).is_some(), "no {key} in {l}");
+    }
+    assert!(num(&l["values"]["frames_ok"]) > 1000.0, "{l}");
+    eprintln!(
+        "round trip p50 {} us, p99 {} us, max {} us",
+        l["values"]["cycle_time_us_p50"],
+        l["values"]["cycle_time_us_p99"],
+        l["values"]["cycle_time_us_max"]
+    );
+    let commands = diags(&lines, "effort commands");
+    assert!(commands
+        .iter()
+        .any(|d| d["values"].get("command_age_ms").is_some()));
+    let drive = diags(&lines, "drive");
+    assert_eq!(
+        drive.last().unwrap()["values"]["enabled"],
+        "true",
+        "{:?}",
+        drive.last()
+    );
+    let state = rig.sim_state();
+    assert_eq!(state["enabled"], true, "{state}");
+    assert_eq!(
+        state["watchdog_timeout_us"], 5000,
+        "drive watchdog configured: {state}"
+    );
+}
+
+/// Forward dynamics of the prototype from (θ, θ̇) under constant torque, for `t` seconds.
+fn predict(theta: [f64; 3], rate: [f64; 3], torque: [f64; 3], t: f64) -> [f64; 3] {
+    use cpr_model::dynamics::dynamics_at_screw_state;
+    use nalgebra::Vector3;
+    let model = cpr_model::RobotModel::prototype();
+    let mut q = Vector3::from(theta);
+    let mut v = Vector3::from(rate);
+    let tau = Vector3::from(torque);
+    let steps = 2000;
+    let dt = t / steps as f64;
+    for _ in 0..steps {
+        let a = dynamics_at_screw_state(&model, &q, &v)
+            .and_then(|d| d.acceleration(&v, &tau))
+            .expect("dynamics");
+        v += a * dt;
+        q += v * dt;
+    }
+    [q.x, q.y, q.z]
+}
+
+#[test]
+fn a_constant_torque_moves_the_robot_as_the_model_predicts_then_stale_commands_stop_it() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("torque");
+    rig.start_sim(&[]);
+    rig.start_bridge(&[]);
+    let tau = 0.1;
+    let lines = rig.probe(
+        &[
+            "--duration",
+            "3",
+            "--effort",
+            "0.1,0.1,0.1",
+            "--effort-start",
+            "1.0",
+            "--effort-stop",
+            "1.3",
+            "--print-states",
+        ],
+        3.0,
+    );
+    let states = of_kind(&lines, "js");
+    let applied: Vec<&&Value> = states
+        .iter()
+        .filter(|j| vec3(&j["effort"]).iter().all(|e| (e - tau).abs() < 1e-6))
+        .collect();
+    assert!(
+        applied.len() > 100,
+        "torque applied in {} states; bridge:\n{}",
+        applied.len(),
+        rig.bridge_stderr()
+    );
+    let s0 = applied[0];
+    let t0 = num(&s0["stamp"]);
+    let s1 = applied
+        .iter()
+        .find(|j| num(&j["stamp"]) >= t0 + 0.15)
+        .expect("a state 150 ms into the torque");
+    let dt = num(&s1["stamp"]) - t0;
+    let (q0, v0, q1) = (
+        vec3(&s0["position"]),
+        vec3(&s0["velocity"]),
+        vec3(&s1["position"]),
+    );
+    let predicted = predict(q0, v0, [tau; 3], dt);
+    eprintln!("over {dt:.4} s: measured {q0:?} → {q1:?}, model predicts {predicted:?}");
+    for i in 0..3 {
+        let moved = q1[i] - q0[i];
+        let expected = predicted[i] - q0[i];
+        assert!(
+            expected.abs() > 0.05,
+            "the model predicts motion: {expected}"
+        );
+        assert_eq!(moved.signum(), expected.signum(), "axis {i}: direction");
+        let ratio = moved / expected;
+        assert!(
+            (0.8..1.25).contains(&ratio),
+            "axis {i}: moved {moved}, model {expected}"
+        );
+    }
+
+    // Commands stop at 1.3 s: zero torque within a few cycles, screws lock, ERROR diagnostic.
+    let last_cmd_wall = applied.last().map(|j| num(&j["stamp"])).unwrap();
+    let after: Vec<&&Value> = states
+        .iter()
+        .filter(|j| num(&j["stamp"]) > last_cmd_wall + 0.02)
+        .collect();
+    assert!(!after.is_empty());
+    for j in &after {
+        assert!(
+            vec3(&j["effort"]).iter().all(|e| *e == 0.0),
+            "not zero after stale: {j}"
+        );
+    }
+    let stale_diag = diags(&lines, "effort commands")
+        .into_iter()
+        .find(|d| num(&d["wall"]) > last_cmd_wall && d["level"] == 2)
+        .unwrap_or_else(|| panic!("no ERROR diagnostic for stale commands"));
+    assert!(
+        stale_diag["message"].as_str().unwrap().contains("stale"),
+        "{stale_diag}"
+    );
+    assert_eq!(stale_diag["values"]["stale"], "true");
+    let state = rig.sim_state();
+    assert_eq!(
+        state["torques_nm"],
+        serde_json::json!([0.0, 0.0, 0.0]),
+        "{state}"
+    );
+    assert_eq!(
+        state["locked"],
+        serde_json::json!([true, true, true]),
+        "{state}"
+    );
+}
+
+#[test]
+fn estop_zeroes_torque_within_a_cycle_and_stays_latched_until_enable() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("estop");
+    rig.start_sim(&[]);
+    rig.start_bridge(&[]);
+    // Small torque so the platform moves slowly; estop at 1.5 s, release at 2.0 s, an
+    // enable attempt while released-but-latched would succeed, so first one while active.
+    let (probe, out) = rig.start_probe(&[
+        "--duration",
+        "4",
+        "--effort",
+        "0.02,0.02,0.02",
+        "--effort-start",
+        "0.5",
+        "--estop-at",
+        "1.5",
+        "--enable-at",
+        "1.8,2.6",
+        "--estop-release-at",
+        "2.2",
+        "--print-states",
+    ]);
+    std::thread::sleep(Duration::from_millis(2000));
+    let during = rig.sim_state();
+    let lines = finish(probe, &out, 4.0);
+    assert_eq!(
+        during["enabled"], false,
+        "drive disabled during e-stop: {during}"
+    );
+    assert_eq!(
+        during["torques_nm"],
+        serde_json::json!([0.0, 0.0, 0.0]),
+        "{during}"
+    );
+
+    let event = |what: &str| {
+        of_kind(&lines, "event")
+            .into_iter()
+            .filter(|e| e["what"] == what)
+            .cloned()
+            .collect::<Vec<Value>>()
+    };
+    let estop_wall = num(&event("estop true")[0]["wall"]);
+    let states = of_kind(&lines, "js");
+    let before: Vec<_> = states
+        .iter()
+        .filter(|j| num(&j["stamp"]) < estop_wall && num(&j["t"]) > 1.0)
+        .collect();
+    assert!(
+        before
+            .iter()
+            .all(|j| vec3(&j["effort"]).iter().all(|e| (e - 0.02).abs() < 1e-6)),
+        "torque applied before the e-stop; bridge:\n{}",
+        rig.bridge_stderr()
+    );
+    let zero_at = states
+        .iter()
+        .find(|j| num(&j["stamp"]) > estop_wall && vec3(&j["effort"]).iter().all(|e| *e == 0.0))
+        .map(|j| num(&j["stamp"]))
+        .expect("zero torque after the e-stop");
+    let latency = zero_at - estop_wall;
+    eprintln!(
+        "e-stop published → first zero-torque state: {:.2} ms",
+        latency * 1e3
+    );
+    // DDS delivery + at most one cycle; generous for a loaded CI machine.
+    assert!(latency < 0.02, "zero torque {latency} s after the e-stop");
+    let enables = event("enable");
+    assert_eq!(enables.len(), 2, "{enables:?}");
+    let enable_ok_wall = num(&enables[1]["wall"]);
+    // Zero torque from the e-stop until the successful ~/enable (release alone is not enough).
+    for j in states
+        .iter()
+        .filter(|j| num(&j["stamp"]) > zero_at && num(&j["stamp"]) < enable_ok_wall - 0.05)
+    {
+        assert!(
+            vec3(&j["effort"]).iter().all(|e| *e == 0.0),
+            "torque during e-stop: {j}"
+        );
+    }
+    // Enable while the e-stop is active is refused; after release it succeeds.
+    assert_eq!(enables[0]["success"], false, "{:?}", enables[0]);
+    assert!(enables[0]["message"].as_str().unwrap().contains("e-stop"));
+    assert_eq!(enables[1]["success"], true, "{:?}", enables[1]);
+    let resumed = states
+        .iter()
+        .filter(|j| num(&j["stamp"]) > enable_ok_wall + 0.05)
+        .filter(|j| vec3(&j["effort"]).iter().all(|e| (e - 0.02).abs() < 1e-6))
+        .count();
+    assert!(
+        resumed > 100,
+        "torque resumed after ~/enable in {resumed} states"
+    );
+    let drive = diags(&lines, "drive");
+    assert!(
+        drive
+            .iter()
+            .any(|d| d["level"] == 2 && d["message"].as_str().unwrap().contains("e-stop")),
+        "an ERROR diagnostic names the e-stop"
+    );
+    assert_eq!(drive.last().unwrap()["level"], 0, "{:?}", drive.last());
+}
+
+#[test]
+fn line_faults_and_a_disconnect_are_counted_reported_and_recovered() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("faults");
+    // The bridge starts before the port exists: ERROR diagnostic and retries, no exit.
+    rig.start_bridge(&["reconnect_min:=0.05", "reconnect_max:=0.4"]);
+    let (probe, out) = rig.start_probe(&["--duration", "6", "--print-states"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        rig.bridge
+            .as_mut()
+            .unwrap()
+            .child
+            .try_wait()
+            .unwrap()
+            .is_none(),
+        "bridge exited without its port: {}",
+        rig.bridge_stderr()
+    );
+    rig.start_sim(&["--fault", "corrupt=0.0005,drop=0.0002", "--seed", "7"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(rig.sim_command("disconnect 300ms").trim(), "ok");
+    let lines = finish(probe, &out, 6.0);
+
+    let link = diags(&lines, "serial link");
+    assert!(
+        link.iter()
+            .any(|d| d["level"] == 2 && d["values"]["connected"] == "false"),
+        "ERROR while the port is missing"
+    );
+    let last = link.last().expect("diagnostics");
+    let v = &last["values"];
+    eprintln!("final link counters: {v}");
+    assert!(
+        num(&v["crc_errors"]) + num(&v["framing_errors"]) > 0.0,
+        "{v}"
+    );
+    assert!(num(&v["timeouts"]) > 0.0, "{v}");
+    assert!(num(&v["reconnects"]) >= 1.0, "{v}");
+    assert!(num(&v["garbage_bytes"]) > 0.0, "{v}");
+    assert_eq!(v["connected"], "true", "{v}");
+    // Recovered: states flow again, drive enabled (watchdog re-configured after reconnect).
+    let rate = num(&summary(&lines)["rate_hz_last2s"]);
+    assert!(
+        rate > 800.0,
+        "rate after recovery {rate}; bridge:\n{}",
+        rig.bridge_stderr()
+    );
+    let drive = diags(&lines, "drive");
+    assert_eq!(
+        drive.last().unwrap()["values"]["enabled"],
+        "true",
+        "{:?}",
+        drive.last()
+    );
+    let state = rig.sim_state();
+    assert_eq!(state["enabled"], true, "{state}");
+    assert_eq!(state["watchdog_timeout_us"], 5000, "{state}");
+    assert!(state["injected"]["disconnects"].as_u64().unwrap() >= 1);
+    // Reported in the log too.
+    let log = rig.bridge_stderr();
+    assert!(log.contains("lost") || log.contains("vanished"), "{log}");
+}
+
+#[test]
+fn bad_parameters_exit_2_with_one_line_and_rejected_commands_are_reported() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("badparam");
+    for (param, needle) in [("parity:=mark", "parity"), ("baud_rate:=0", "baud_rate")] {
+        let mut c = rig.ns.command(binary("cpr-dct0040-bridge"));
+        c.args(["--ros-args", "-p", param]);
+        let mut p = Proc::spawn("badparam", c, &rig.dir);
+        let status = p.wait(Duration::from_secs(10)).expect("exits");
+        let err = p.stderr();
+        assert_eq!(status.code(), Some(2), "{param}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{err}");
+    }
+    rig.start_sim(&[]);
+    rig.start_bridge(&[]);
+    let lines = rig.probe(
+        &[
+            "--duration",
+            "2.5",
+            "--effort",
+            "0.02,0.02,0.02",
+            "--effort-start",
+            "0.5",
+            "--effort-stop",
+            "1.2",
+            "--bad-effort-at",
+            "1.0",
+        ],
+        2.5,
+    );
+    let commands = diags(&lines, "effort commands");
+    assert!(
+        commands
+            .iter()
+            .any(|d| d["level"] == 2 && d["message"].as_str().unwrap().contains("rejected")),
+        "{commands:?}"
+    );
+    assert!(num(&commands.last().unwrap()["values"]["rejected"]) >= 2.0);
+    assert!(rig.bridge_stderr().contains("rejected"));
+}

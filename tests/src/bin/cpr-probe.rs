@@ -1,0 +1,212 @@
+//! `cpr-probe`: a small `ros2 topic echo/pub` and `ros2 service call` for the tests (and for
+//! a user without a ROS install). Messages are JSON (the serde form of the cpr-msgs types).
+//!
+//!   cpr-probe echo TOPIC TYPE [--count N] [--timeout S]
+//!   cpr-probe pub TOPIC TYPE JSON [--rate HZ] [--count N]
+//!   cpr-probe call SERVICE std_srvs/srv/Trigger|std_srvs/srv/SetBool [JSON] [--timeout S]
+//!
+//! TYPE is a ROS 2 name, e.g. sensor_msgs/msg/JointState. Echo prints one JSON line per
+//! message with the receive time `t` (s since the epoch). Exit 0 when done, 1 on timeout,
+//! 2 on bad arguments.
+
+use cpr_msgs::diagnostic_msgs::DiagnosticArray;
+use cpr_msgs::geometry_msgs::{PointStamped, Twist};
+use cpr_msgs::sensor_msgs::JointState;
+use cpr_msgs::std_msgs::{Bool, Float64MultiArray};
+use cpr_msgs::std_srvs::{SetBool, SetBoolRequest, Trigger, TriggerRequest};
+use cpr_msgs::{ControllerState, CprStatus, JointSetpoint, RosMessage, TaskSetpoint};
+use cpr_ros::{exit_bad_input, time, DdsEnvironment, NodeSpec, RosNode, TopicRole, Wire};
+use futures::StreamExt;
+use serde::{de::DeserializeOwned, Serialize};
+use std::time::Duration;
+
+const PROGRAM: &str = "cpr-probe";
+
+fn role_for(topic: &str) -> TopicRole {
+    match topic.rsplit('/').next().unwrap_or_default() {
+        "joint_states" => TopicRole::Sensor,
+        "effort_command" => TopicRole::Command,
+        "status" | "estop" => TopicRole::Latched,
+        "target" | "diagnostics" => TopicRole::Event,
+        _ => TopicRole::Stream,
+    }
+}
+
+fn option(args: &[String], name: &str) -> Option<String> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn number(args: &[String], name: &str, default: f64) -> f64 {
+    match option(args, name) {
+        None => default,
+        Some(v) => v
+            .parse()
+            .unwrap_or_else(|_| exit_bad_input(PROGRAM, format!("{name} {v}: not a number"))),
+    }
+}
+
+async fn echo<M: RosMessage + DeserializeOwned + Serialize>(
+    node: &mut RosNode,
+    topic: &str,
+    args: &[String],
+) -> i32 {
+    let count = number(args, "--count", 1.0) as usize;
+    let timeout = Duration::from_secs_f64(number(args, "--timeout", 10.0));
+    let subscription = match node.subscription::<M>(topic, role_for(topic)) {
+        Ok(s) => s,
+        Err(e) => exit_bad_input(PROGRAM, e),
+    };
+    let stream = subscription.async_stream();
+    tokio::pin!(stream);
+    let mut seen = 0;
+    let deadline = tokio::time::sleep(timeout);
+    tokio::pin!(deadline);
+    while seen < count {
+        tokio::select! {
+            Some(Ok((message, _))) = stream.next() => {
+                let t = time::seconds(&time::now());
+                let body = serde_json::to_value(&message).unwrap_or_default();
+                println!("{}", serde_json::json!({"t": t, "msg": body}));
+                seen += 1;
+            }
+            _ = &mut deadline => return 1,
+        }
+    }
+    0
+}
+
+async fn publish<M: RosMessage + DeserializeOwned + Serialize>(
+    node: &mut RosNode,
+    topic: &str,
+    json: &str,
+    args: &[String],
+) -> i32 {
+    let message: M = serde_json::from_str(json)
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, format!("JSON for {}: {e}", M::ROS_NAME)));
+    let rate = number(args, "--rate", 10.0);
+    let count = number(args, "--count", 1.0) as usize;
+    let publisher = node
+        .publisher::<M>(topic, role_for(topic))
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    // Give discovery a moment so the first samples are not lost.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / rate));
+    for _ in 0..count {
+        ticker.tick().await;
+        let _ = publisher.publish(message.clone());
+    }
+    // Latched topics: stay a little so late joiners get it.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    0
+}
+
+async fn call(
+    node: &mut RosNode,
+    service: &str,
+    kind: &str,
+    json: Option<&str>,
+    args: &[String],
+) -> i32 {
+    let timeout = Duration::from_secs_f64(number(args, "--timeout", 10.0));
+    macro_rules! call_with {
+        ($service_type:ty, $request:expr) => {{
+            let client = node
+                .client::<$service_type>(service)
+                .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+            let deadline = tokio::time::Instant::now() + timeout;
+            loop {
+                if tokio::time::Instant::now() > deadline {
+                    return 1;
+                }
+                // The server may not be discovered yet: retry until the deadline.
+                let attempt = tokio::time::timeout(Duration::from_secs(2), async {
+                    let id = client.async_send_request(Wire($request)).await.ok()?;
+                    client.async_receive_response(id).await.ok()
+                })
+                .await;
+                if let Ok(Some(Wire(response))) = attempt {
+                    println!("{}", serde_json::to_string(&response).unwrap_or_default());
+                    return 0;
+                }
+            }
+        }};
+    }
+    match kind {
+        "std_srvs/srv/Trigger" => call_with!(Trigger, TriggerRequest::default()),
+        "std_srvs/srv/SetBool" => {
+            let request: SetBoolRequest = serde_json::from_str(json.unwrap_or("{\"data\": true}"))
+                .unwrap_or_else(|e| exit_bad_input(PROGRAM, format!("JSON for SetBool: {e}")));
+            call_with!(SetBool, request)
+        }
+        other => exit_bad_input(PROGRAM, format!("service type {other} is not supported")),
+    }
+}
+
+macro_rules! by_type {
+    ($kind:expr, $f:ident, $($args:expr),*) => {
+        match $kind {
+            "sensor_msgs/msg/JointState" => $f::<JointState>($($args),*).await,
+            "std_msgs/msg/Float64MultiArray" => $f::<Float64MultiArray>($($args),*).await,
+            "std_msgs/msg/Bool" => $f::<Bool>($($args),*).await,
+            "geometry_msgs/msg/PointStamped" => $f::<PointStamped>($($args),*).await,
+            "geometry_msgs/msg/Twist" => $f::<Twist>($($args),*).await,
+            "cpr_msgs/msg/TaskSetpoint" => $f::<TaskSetpoint>($($args),*).await,
+            "cpr_msgs/msg/JointSetpoint" => $f::<JointSetpoint>($($args),*).await,
+            "cpr_msgs/msg/ControllerState" => $f::<ControllerState>($($args),*).await,
+            "cpr_msgs/msg/CprStatus" => $f::<CprStatus>($($args),*).await,
+            "diagnostic_msgs/msg/DiagnosticArray" => $f::<DiagnosticArray>($($args),*).await,
+            other => exit_bad_input(PROGRAM, format!("message type {other} is not supported")),
+        }
+    };
+}
+
+#[tokio::main(flavor = "current_thread")]
+async fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: cpr-probe echo TOPIC TYPE | pub TOPIC TYPE JSON | call SERVICE TYPE [JSON]";
+    let (Some(command), Some(name), Some(kind)) = (args.get(1), args.get(2), args.get(3)) else {
+        exit_bad_input(PROGRAM, usage);
+    };
+    let environment = DdsEnvironment::from_process().unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    let spec = NodeSpec {
+        default_name: "cpr_probe",
+        default_namespace: "/cpr",
+        parameters: Vec::new(),
+        undeclared: cpr_params::UndeclaredPolicy::Reject,
+    };
+    let argv = vec![
+        PROGRAM.to_string(),
+        "--ros-args".into(),
+        "-r".into(),
+        format!("__node:=cpr_probe_{}", std::process::id()),
+    ];
+    let mut node = RosNode::start_with(spec, &argv, environment)
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    let rest = &args[4..];
+    let code = match command.as_str() {
+        "echo" => by_type!(kind.as_str(), echo, &mut node, name, rest),
+        "pub" => {
+            let Some(json) = args.get(4) else {
+                exit_bad_input(PROGRAM, usage)
+            };
+            by_type!(kind.as_str(), publish, &mut node, name, json, &args[5..])
+        }
+        "call" => {
+            call(
+                &mut node,
+                name,
+                kind,
+                args.get(4)
+                    .map(String::as_str)
+                    .filter(|a| !a.starts_with("--")),
+                rest,
+            )
+            .await
+        }
+        other => exit_bad_input(PROGRAM, format!("unknown command '{other}'; {usage}")),
+    };
+    node.shutdown();
+    std::process::exit(code);
+}

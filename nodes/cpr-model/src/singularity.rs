@@ -150,7 +150,9 @@ pub fn conditioning_of(matrix: &Matrix6<f64>) -> f64 {
     let eigenvalues = (matrix.transpose() * matrix).symmetric_eigenvalues();
     let (min, max) = eigenvalues
         .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| {
+            (lo.min(s), hi.max(s))
+        });
     if max > 0.0 && min.is_finite() {
         (min.max(0.0) / max).sqrt().clamp(0.0, 1.0)
     } else {

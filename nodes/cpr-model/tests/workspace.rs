@@ -5,7 +5,8 @@ mod common;
 
 use common::{prototype, prototype_bounds, reachable_point};
 use cpr_model::workspace::{
-    column_intervals, cross_section_grid, cross_section_polygon, is_reachable, polygon_area, usable_cylinder_closed_form,
+    column_intervals, cross_section_grid, cross_section_polygon, is_reachable, polygon_area,
+    usable_cylinder_closed_form,
 };
 use nalgebra::{Rotation3, Vector3};
 use proptest::prelude::*;
@@ -38,10 +39,21 @@ fn cross_section_grid_and_polygon_agree() {
         let grid = cross_section_grid(model, z, 200, bounds);
         let polygon = cross_section_polygon(model, z, 720, 0.3).unwrap();
         let green = polygon_area(&polygon);
-        assert!((grid.area - green).abs() < 0.02 * green, "z = {z}: grid {} vs polygon {green}", grid.area);
+        assert!(
+            (grid.area - green).abs() < 0.02 * green,
+            "z = {z}: grid {} vs polygon {green}",
+            grid.area
+        );
         // The usable cylinder's disk fits in every section of its height range.
-        let inner = polygon.iter().map(|(x, y)| x.hypot(*y)).fold(f64::INFINITY, f64::min);
-        assert!(inner >= u.radius - 1e-6, "z = {z}: section inradius {inner} < R = {}", u.radius);
+        let inner = polygon
+            .iter()
+            .map(|(x, y)| x.hypot(*y))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            inner >= u.radius - 1e-6,
+            "z = {z}: section inradius {inner} < R = {}",
+            u.radius
+        );
         assert!(green > std::f64::consts::PI * u.radius * u.radius);
     }
 }

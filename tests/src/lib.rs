@@ -113,28 +113,61 @@ impl ChildGuard {
             .status();
     }
 
-    /// Waits up to `timeout` for the child to exit; returns its output, or kills it.
+    /// Waits up to `timeout` for the child to exit; returns its output, or kills it. Output
+    /// is read while waiting, so a child that prints a lot cannot block on a full pipe.
     pub fn wait_with_timeout(mut self, timeout: Duration) -> Option<Output> {
         let mut child = self.child.take()?;
+        let reader = |stream: Option<Box<dyn std::io::Read + Send>>| {
+            std::thread::spawn(move || {
+                let mut bytes = Vec::new();
+                if let Some(mut s) = stream {
+                    let _ = s.read_to_end(&mut bytes);
+                }
+                bytes
+            })
+        };
+        use std::io::Read;
+        let stdout = reader(
+            child
+                .stdout
+                .take()
+                .map(|s| Box::new(s) as Box<dyn Read + Send>),
+        );
+        let stderr = reader(
+            child
+                .stderr
+                .take()
+                .map(|s| Box::new(s) as Box<dyn Read + Send>),
+        );
         let start = Instant::now();
-        loop {
+        let status = loop {
             match child.try_wait() {
-                Ok(Some(_)) => return child.wait_with_output().ok(),
+                Ok(Some(status)) => break Some(status),
                 Ok(None) if start.elapsed() < timeout => {
                     std::thread::sleep(Duration::from_millis(20))
                 }
                 _ => {
                     let _ = child.kill();
-                    let out = child.wait_with_output().ok();
-                    if let Some(o) = &out {
-                        eprintln!(
-                            "{} timed out; stderr:\n{}",
-                            self.label,
-                            String::from_utf8_lossy(&o.stderr)
-                        );
-                    }
-                    return None;
+                    let _ = child.wait();
+                    break None;
                 }
+            }
+        };
+        let stdout = stdout.join().unwrap_or_default();
+        let stderr = stderr.join().unwrap_or_default();
+        match status {
+            Some(status) => Some(Output {
+                status,
+                stdout,
+                stderr,
+            }),
+            None => {
+                eprintln!(
+                    "{} timed out; stderr:\n{}",
+                    self.label,
+                    String::from_utf8_lossy(&stderr)
+                );
+                None
             }
         }
     }

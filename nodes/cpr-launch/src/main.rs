@@ -108,7 +108,7 @@ fn main() {
             };
             let (trajectory_mode, auto_start) = match mode.as_str() {
                 "cpr" => ("continuous", "true"),
-                "paper-trajectory" => ("paper-trajectory", "false"),
+                "paper-trajectory" => ("paper-trajectory", "true"),
                 _ => ("idle", "false"),
             };
             variables.insert("mode".into(), mode.clone());

@@ -4,6 +4,13 @@
 //!   cpr-probe echo TOPIC TYPE [--count N] [--timeout S]
 //!   cpr-probe pub TOPIC TYPE JSON [--rate HZ] [--count N]
 //!   cpr-probe call SERVICE std_srvs/srv/Trigger|std_srvs/srv/SetBool [JSON] [--timeout S]
+//!   cpr-probe latency - - [--duration S]
+//!
+//! `latency` measures the loop: for each /cpr/controller_state (stamped with the joint state it
+//! acted on) the time from that joint state's stamp (taken by the bridge when the drive's reply
+//! arrived) to its arrival here, which is when the effort command published with it reaches
+//! the bridge, up to one DDS hop; and the gaps between joint-state stamps (missed cycles).
+//! Prints one JSON line with p50/p99/max (s) and counts.
 //!
 //! TYPE is a ROS 2 name, e.g. sensor_msgs/msg/JointState. Echo prints one JSON line per
 //! message with the receive time `t` (s since the epoch). Exit 0 when done, 1 on timeout,
@@ -102,6 +109,61 @@ async fn publish<M: RosMessage + DeserializeOwned + Serialize>(
     0
 }
 
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let index = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[index.min(sorted.len() - 1)]
+}
+
+async fn latency(node: &mut RosNode, args: &[String]) -> i32 {
+    let duration = Duration::from_secs_f64(number(args, "--duration", 10.0));
+    let period = 1.0 / number(args, "--rate", 1000.0);
+    let states = node
+        .subscription::<ControllerState>("controller_state", TopicRole::Stream)
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    let joints = node
+        .subscription::<JointState>("joint_states", TopicRole::Sensor)
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    let state_stream = states.async_stream();
+    let joint_stream = joints.async_stream();
+    tokio::pin!(state_stream, joint_stream);
+    let end = tokio::time::sleep(duration);
+    tokio::pin!(end);
+    let mut latencies = Vec::new();
+    let mut stamps = Vec::new();
+    loop {
+        tokio::select! {
+            Some(Ok((s, _))) = state_stream.next() => {
+                latencies.push(time::seconds(&time::now()) - time::seconds(&s.header.stamp));
+            }
+            Some(Ok((j, _))) = joint_stream.next() => stamps.push(time::seconds(&j.header.stamp)),
+            _ = &mut end => break,
+        }
+    }
+    latencies.sort_by(f64::total_cmp);
+    let missed: usize = stamps
+        .windows(2)
+        .map(|w| (((w[1] - w[0]) / period).round() as i64 - 1).max(0) as usize)
+        .sum();
+    let report = serde_json::json!({
+        "samples": latencies.len(),
+        "latency_p50_s": percentile(&latencies, 0.5),
+        "latency_p99_s": percentile(&latencies, 0.99),
+        "latency_max_s": latencies.last().copied().unwrap_or(f64::NAN),
+        "joint_states": stamps.len(),
+        "missed_cycles": missed,
+        "duration_s": duration.as_secs_f64(),
+    });
+    println!("{report}");
+    if latencies.is_empty() {
+        1
+    } else {
+        0
+    }
+}
+
 async fn call(
     node: &mut RosNode,
     service: &str,
@@ -193,6 +255,7 @@ async fn main() {
             };
             by_type!(kind.as_str(), publish, &mut node, name, json, &args[5..])
         }
+        "latency" => latency(&mut node, rest).await,
         "call" => {
             call(
                 &mut node,

@@ -1,0 +1,143 @@
+//! The main job in its paper form: `cpr-launch sim --mode paper-trajectory` runs the whole
+//! stack on the simulator (plant = model) and the platform (FK of the measured joints, as
+//! /cpr/platform_position) follows eq 33 after the approach: error < 1 mm from 0.3 s after
+//! t = 0 and < 0.1 mm after 1 s (the paper's Fig. 9 settles in ≈ 0.3 s).
+
+use cpr_integration_tests::{binary, ChildGuard, NetNs};
+use serde_json::Value;
+use std::f64::consts::PI;
+use std::time::Duration;
+
+/// Eq 33 in metres: p(t) = (−0.03 sin πt, 0.03 cos πt, −0.110 + 0.020 cos(πt/2)).
+fn eq33(t: f64) -> [f64; 3] {
+    [
+        -0.03 * (PI * t).sin(),
+        0.03 * (PI * t).cos(),
+        -0.110 + 0.020 * (PI * t / 2.0).cos(),
+    ]
+}
+
+fn stamp(message: &Value) -> f64 {
+    let s = &message["header"]["stamp"];
+    s["sec"].as_f64().unwrap_or(0.0) + s["nanosec"].as_f64().unwrap_or(0.0) * 1e-9
+}
+
+fn xyz(v: &Value) -> [f64; 3] {
+    [
+        v["x"].as_f64().unwrap_or(f64::NAN),
+        v["y"].as_f64().unwrap_or(f64::NAN),
+        v["z"].as_f64().unwrap_or(f64::NAN),
+    ]
+}
+
+fn norm(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn lines(out: &std::process::Output) -> Vec<Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .map(|v| v["msg"].clone())
+        .collect()
+}
+
+#[test]
+fn the_platform_follows_eq33_on_the_simulator() {
+    let ns = NetNs::new("paper");
+    let mut launch = ns.command(binary("cpr-launch"));
+    launch.args(["sim", "--mode", "paper-trajectory", "--duration", "16"]);
+    let launcher = ChildGuard::spawn("cpr-launch", launch);
+    let probe = |topic: &str, kind: &str, count: &str| {
+        let mut c = ns.command(binary("cpr-probe"));
+        c.args(["echo", topic, kind, "--count", count, "--timeout", "14"]);
+        ChildGuard::spawn("cpr-probe", c)
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    let positions = probe(
+        "platform_position",
+        "geometry_msgs/msg/PointStamped",
+        "11000",
+    );
+    let setpoints = probe("task_setpoint", "cpr_msgs/msg/TaskSetpoint", "11000");
+    let positions = lines(
+        &positions
+            .wait_with_timeout(Duration::from_secs(20))
+            .expect("positions"),
+    );
+    let setpoints = lines(
+        &setpoints
+            .wait_with_timeout(Duration::from_secs(20))
+            .expect("setpoints"),
+    );
+    let out = launcher
+        .wait_with_timeout(Duration::from_secs(30))
+        .expect("launcher exits after --duration");
+    assert!(
+        out.status.success(),
+        "cpr-launch failed: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let log = String::from_utf8_lossy(&out.stdout).to_string();
+    let tail: Vec<&str> = log
+        .lines()
+        .filter(|l| !l.contains("stale") && !l.contains("fault cleared"))
+        .collect();
+    let tail = tail[tail.len().saturating_sub(40)..].join("\n");
+    assert!(
+        positions.len() > 5000 && setpoints.len() > 5000,
+        "{} positions, {} setpoints\n{tail}",
+        positions.len(),
+        setpoints.len()
+    );
+
+    // t = 0 of eq 33: the first setpoint at p(0) that moves with eq 33's speed (0.03π m/s).
+    let t0 = setpoints
+        .iter()
+        .find(|s| {
+            norm(xyz(&s["position"]), eq33(0.0)) < 5e-4
+                && norm(xyz(&s["velocity"]), [0.0; 3]) > 0.05
+        })
+        .map(stamp)
+        .expect("eq 33 never started");
+    // From then on the setpoints are eq 33 itself.
+    for s in setpoints.iter().filter(|s| stamp(s) > t0 + 0.01) {
+        let t = stamp(s) - t0;
+        assert!(
+            norm(xyz(&s["position"]), eq33(t)) < 2e-4,
+            "setpoint at t = {t:.3}: {:?}",
+            xyz(&s["position"])
+        );
+    }
+    let mut worst_after_03 = 0.0f64;
+    let mut worst_after_1 = 0.0f64;
+    let mut checked = 0;
+    for p in &positions {
+        let t = stamp(p) - t0;
+        if !(0.3..=9.0).contains(&t) {
+            continue;
+        }
+        let e = norm(xyz(&p["point"]), eq33(t));
+        worst_after_03 = worst_after_03.max(e);
+        if t >= 1.0 {
+            worst_after_1 = worst_after_1.max(e);
+        }
+        checked += 1;
+    }
+    assert!(checked > 3000, "only {checked} positions during eq 33");
+    eprintln!(
+        "eq 33 tracking: max error {:.4} mm after 0.3 s, {:.4} mm after 1 s",
+        worst_after_03 * 1e3,
+        worst_after_1 * 1e3
+    );
+    assert!(
+        worst_after_03 < 1e-3,
+        "error {:.3} mm after 0.3 s",
+        worst_after_03 * 1e3
+    );
+    assert!(
+        worst_after_1 < 1e-4,
+        "error {:.4} mm after 1 s",
+        worst_after_1 * 1e3
+    );
+}

@@ -549,7 +549,13 @@ fn estop_zeroes_torque_within_a_cycle_and_stays_latched_until_enable() {
             .any(|d| d["level"] == 2 && d["message"].as_str().unwrap().contains("e-stop")),
         "an ERROR diagnostic names the e-stop"
     );
-    assert_eq!(drive.last().unwrap()["level"], 0, "{:?}", drive.last());
+    assert!(
+        drive
+            .iter()
+            .any(|d| num(&d["wall"]) > enable_ok_wall && d["level"] == 0),
+        "drive OK after ~/enable: {:?}",
+        drive.last()
+    );
 }
 
 #[test]

@@ -135,3 +135,65 @@ fn bad_parameters_are_one_line_and_exit_code_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// `ros2 param set/get` through the ROS 2 parameter services of our node runtime: a live
+/// change reaches the node, a value out of range and a read-only parameter are refused with
+/// a reason.
+#[test]
+fn parameter_services_set_get_and_refuse() {
+    let ns = NetNs::new("params");
+    let node = demo_node(&ns, "0", "0.25");
+    let probe = |args: &[&str]| -> serde_json::Value {
+        let mut c = ns.command(binary("cpr-probe"));
+        c.args(args);
+        let out = ChildGuard::spawn("cpr-probe", c)
+            .wait_with_timeout(Duration::from_secs(20))
+            .expect("probe ends");
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        serde_json::from_str(text.lines().last().unwrap_or("null"))
+            .unwrap_or(serde_json::Value::Null)
+    };
+    let set = probe(&["param-set", "/cpr/cpr_demo", "amplitude", "0.75"]);
+    assert_eq!(set["results"][0]["successful"], true, "{set}");
+    let get = probe(&["param-get", "/cpr/cpr_demo", "amplitude"]);
+    assert!(
+        get["values"][0]
+            .as_str()
+            .unwrap_or_default()
+            .contains("0.75"),
+        "{get}"
+    );
+    // The node applied it live: its joint states now carry 0.75, 1.5, 2.25.
+    let states = probe(&[
+        "echo",
+        "joint_states",
+        "sensor_msgs/msg/JointState",
+        "--count",
+        "1",
+    ]);
+    assert_eq!(
+        states["msg"]["position"],
+        serde_json::json!([0.75, 1.5, 2.25]),
+        "{states}"
+    );
+    let out_of_range = probe(&["param-set", "/cpr/cpr_demo", "amplitude", "50.0"]);
+    assert_eq!(
+        out_of_range["results"][0]["successful"], false,
+        "{out_of_range}"
+    );
+    assert!(out_of_range["results"][0]["reason"]
+        .as_str()
+        .unwrap_or_default()
+        .contains("amplitude"));
+    let read_only = probe(&["param-set", "/cpr/cpr_demo", "rate_hz", "20.0"]);
+    assert_eq!(read_only["results"][0]["successful"], false, "{read_only}");
+    assert!(
+        read_only["results"][0]["reason"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("read-only"),
+        "{read_only}"
+    );
+    node.signal(SIGINT);
+    let _ = node.wait_with_timeout(Duration::from_secs(5));
+}

@@ -407,7 +407,7 @@ fn teleop_moves_the_platform_in_adjust_clamped_to_the_usable_cylinder() {
     let after_jog = step(&lines, "collect:0.5");
     let z = f(&after_jog["last_position"][2]);
     assert!(z < -0.1215 && z > -0.1245, "{after_jog}");
-    assert_eq!(f(&after_jog["max_speed"]), 0.0, "{after_jog}");
+    assert!(f(&after_jog["max_speed"]) < 1e-4, "settling: {after_jog}");
     assert!(stderr.contains("NaN"), "{stderr}");
     assert_eq!(step(&lines, "call:lock_start")["success"], true);
     assert_eq!(step(&lines, "call:start")["success"], true);

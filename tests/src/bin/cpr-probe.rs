@@ -5,6 +5,11 @@
 //!   cpr-probe pub TOPIC TYPE JSON [--rate HZ] [--count N]
 //!   cpr-probe call SERVICE std_srvs/srv/Trigger|std_srvs/srv/SetBool [JSON] [--timeout S]
 //!   cpr-probe latency - - [--duration S]
+//!   cpr-probe param-set NODE NAME VALUE      (VALUE typed as `-p name:=VALUE`)
+//!   cpr-probe param-get NODE NAME
+//!
+//! The parameter commands call the node's ROS 2 parameter services
+//! (rcl_interfaces/srv/SetParameters, GetParameters), as `ros2 param set/get` does.
 //!
 //! `latency` measures the loop: for each /cpr/controller_state (stamped with the joint state it
 //! acted on) the time from that joint state's stamp (taken by the bridge when the drive's reply
@@ -164,6 +169,106 @@ async fn latency(node: &mut RosNode, args: &[String]) -> i32 {
     }
 }
 
+async fn parameters(
+    node: &mut RosNode,
+    verb: &str,
+    target: &str,
+    name: &str,
+    value: Option<&str>,
+) -> i32 {
+    use ros2_client::rcl_interfaces::{
+        GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse,
+    };
+    use ros2_client::{Name, Parameter, ServiceMapping, ServiceTypeName};
+    let qos = cpr_ros::qos::service_profile();
+    let (service, kind) = if verb == "param-set" {
+        ("set_parameters", "SetParameters")
+    } else {
+        ("get_parameters", "GetParameters")
+    };
+    let service_name = Name::parse(&format!("{target}/{service}"))
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, format!("{target}: {e:?}")));
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+    macro_rules! ask {
+        ($req:ty, $resp:ty, $request:expr, $print:expr) => {{
+            let client = node
+                .inner()
+                .create_client::<$req, $resp>(
+                    ServiceMapping::Enhanced,
+                    &service_name,
+                    &ServiceTypeName::new("rcl_interfaces", kind),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .unwrap_or_else(|e| exit_bad_input(PROGRAM, format!("{e:?}")));
+            loop {
+                if tokio::time::Instant::now() > deadline {
+                    return 1;
+                }
+                let attempt = tokio::time::timeout(Duration::from_secs(2), async {
+                    let id = client.async_send_request($request).await.ok()?;
+                    client.async_receive_response(id).await.ok()
+                })
+                .await;
+                if let Ok(Some(response)) = attempt {
+                    println!("{}", $print(response));
+                    return 0;
+                }
+            }
+        }};
+    }
+    if verb == "param-set" {
+        let text = value.unwrap_or_else(|| exit_bad_input(PROGRAM, "param-set needs a value"));
+        let args = cpr_params::parse_ros_args(&[
+            PROGRAM.to_string(),
+            "--ros-args".into(),
+            "-p".into(),
+            format!("{name}:={text}"),
+        ])
+        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+        let parsed = args
+            .params
+            .first()
+            .map(|(_, v)| v.clone())
+            .unwrap_or_else(|| exit_bad_input(PROGRAM, "no value"));
+        let parameter = Parameter {
+            name: name.to_string(),
+            value: cpr_ros::params_bridge::to_ros_value(&parsed),
+        };
+        ask!(
+            SetParametersRequest,
+            SetParametersResponse,
+            SetParametersRequest {
+                parameter: vec![parameter.clone().into()]
+            },
+            |r: SetParametersResponse| {
+                let results: Vec<serde_json::Value> = r
+                    .results
+                    .iter()
+                    .map(|x| serde_json::json!({"successful": x.successful, "reason": x.reason}))
+                    .collect();
+                serde_json::json!({ "results": results })
+            }
+        )
+    } else {
+        ask!(
+            GetParametersRequest,
+            GetParametersResponse,
+            GetParametersRequest {
+                names: vec![name.to_string()]
+            },
+            |r: GetParametersResponse| {
+                let values: Vec<String> = r
+                    .values
+                    .into_iter()
+                    .map(|v| format!("{:?}", ros2_client::ParameterValue::from(v)))
+                    .collect();
+                serde_json::json!({ "values": values })
+            }
+        )
+    }
+}
+
 async fn call(
     node: &mut RosNode,
     service: &str,
@@ -256,6 +361,16 @@ async fn main() {
             by_type!(kind.as_str(), publish, &mut node, name, json, &args[5..])
         }
         "latency" => latency(&mut node, rest).await,
+        "param-set" | "param-get" => {
+            parameters(
+                &mut node,
+                command,
+                name,
+                kind,
+                args.get(4).map(String::as_str),
+            )
+            .await
+        }
         "call" => {
             call(
                 &mut node,

@@ -159,7 +159,11 @@ fn controller_state() -> ControllerState {
         fault_reason: "joint states stale (4 cycles)".into(),
         measurement_age: 0.004,
         disturbance_effort: vec![0.12, 0.125, 0.13],
-        external_force: Vector3 { x: 1.5, y: -2.0, z: 412.25 },
+        external_force: Vector3 {
+            x: 1.5,
+            y: -2.0,
+            z: 412.25,
+        },
     }
 }
 

@@ -114,7 +114,13 @@ fn services_drive_compressions_and_the_status_reports_them() {
     assert_eq!(started["success"], true, "{started}");
     // ACTIVE: strokes of 53 mm below the start position, full recoil, at 102 /min.
     let active = step(&lines, "collect:3");
-    assert_eq!(active["phases"], serde_json::json!(["ACTIVE"]), "{active}");
+    // (Setpoints queued before the start call may still arrive first, marked ADJUST.)
+    let phases = active["phases"].as_array().unwrap();
+    assert_eq!(phases.last().unwrap(), "ACTIVE", "{active}");
+    assert!(
+        phases.iter().all(|p| p == "ADJUST" || p == "ACTIVE"),
+        "{active}"
+    );
     assert!(
         (f(&active["min_z"]) - (home - 0.053)).abs() < 2e-4,
         "{active}"
@@ -415,6 +421,51 @@ fn teleop_moves_the_platform_in_adjust_clamped_to_the_usable_cylinder() {
     let active = step(&lines, "collect:1");
     assert!((f(&active["max_z"]) - z).abs() < 1e-6, "{active}");
     assert!((f(&active["min_z"]) - (z - 0.053)).abs() < 2e-4, "{active}");
+}
+
+#[test]
+fn run_time_parameter_changes_apply_at_the_next_stroke() {
+    let probe = binary("cpr-probe").display().to_string();
+    let (lines, stderr) = scenario(
+        "traj-params",
+        &[],
+        &[
+            "--probe",
+            &probe,
+            "call:adjust",
+            "call:lock_start",
+            "call:start",
+            "collect:1.5",
+            "param:depth:0.058",
+            "param:rate_per_min:120.0",
+            "param:depth:0.07",
+            "sleep:1.2",
+            "collect:2",
+        ],
+        60,
+    );
+    let before = step(&lines, "collect:1.5");
+    let start_z = f(&before["max_z"]);
+    assert!(
+        (f(&before["min_z"]) - (start_z - 0.053)).abs() < 2e-4,
+        "{before}"
+    );
+    assert_eq!(step(&lines, "param:depth:0.058")["exit"], 0, "{lines:#?}");
+    assert_eq!(step(&lines, "param:rate_per_min:120.0")["exit"], 0);
+    // Out of the guideline range: refused by the parameter service.
+    let refused = step(&lines, "param:depth:0.07");
+    assert!(refused.to_string().contains("false"), "{refused}");
+    let after = step(&lines, "collect:2");
+    assert!(
+        (f(&after["min_z"]) - (start_z - 0.058)).abs() < 2e-4,
+        "{after}"
+    );
+    let status = &after["status"];
+    assert_eq!(f(&status["set_depth_m"]), 0.058);
+    assert_eq!(f(&status["set_rate_per_min"]), 120.0);
+    assert!((f(&status["rate_per_min"]) - 120.0).abs() < 2.0, "{status}");
+    assert!((f(&status["depth_m"]) - 0.058).abs() < 1e-3, "{status}");
+    assert!(stderr.contains("parameter depth"), "{stderr}");
 }
 
 #[test]

@@ -1,0 +1,321 @@
+//! The bridge's parameters (declared with ranges; read once at start-up, except
+//! `torque_limit`, which can be changed at run time).
+
+use cpr_params::{ParamValue, ParameterDeclaration};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Serial parity (8 data bits, 1 stop bit either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Parity {
+    None,
+    Even,
+    Odd,
+}
+
+impl Parity {
+    /// `none` | `even` | `odd`.
+    pub fn parse(text: &str) -> Option<Parity> {
+        match text {
+            "none" => Some(Parity::None),
+            "even" => Some(Parity::Even),
+            "odd" => Some(Parity::Odd),
+            _ => None,
+        }
+    }
+
+    /// Bits per byte on the wire (start + 8 + parity + stop).
+    pub fn bits_per_byte(self) -> u32 {
+        match self {
+            Parity::None => dct0040_protocol::BITS_PER_BYTE_8N1,
+            _ => dct0040_protocol::BITS_PER_BYTE_8E1,
+        }
+    }
+}
+
+/// Everything the bridge needs, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BridgeConfig {
+    pub port: PathBuf,
+    pub baud_rate: u32,
+    pub parity: Parity,
+    /// Reply timeout, measured from the end of writing the request.
+    pub timeout: Duration,
+    pub rs485_address: u8,
+    /// Wait after a request is written before reading the reply.
+    pub turnaround: Duration,
+    pub rate_hz: f64,
+    pub counts_per_revolution: u32,
+    pub command_timeout_cycles: u32,
+    pub torque_limit: f64,
+    pub auto_enable: bool,
+    pub drive_watchdog_us: u32,
+    pub reconnect_min: Duration,
+    pub reconnect_max: Duration,
+    /// SCHED_FIFO priority of the serial thread (0: normal scheduling).
+    pub realtime_priority: i32,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        BridgeConfig {
+            port: PathBuf::from("/dev/ttyUSB0"),
+            baud_rate: 1_000_000,
+            parity: Parity::None,
+            timeout: Duration::from_millis(2),
+            rs485_address: 1,
+            turnaround: Duration::ZERO,
+            rate_hz: 1000.0,
+            counts_per_revolution: 16_384,
+            command_timeout_cycles: 3,
+            torque_limit: 0.5,
+            auto_enable: true,
+            drive_watchdog_us: 5_000,
+            reconnect_min: Duration::from_millis(100),
+            reconnect_max: Duration::from_secs(2),
+            realtime_priority: 0,
+        }
+    }
+}
+
+impl BridgeConfig {
+    /// Control period.
+    pub fn period(&self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.rate_hz)
+    }
+}
+
+/// The parameter declarations (names, defaults, ranges, descriptions).
+pub fn declarations() -> Vec<ParameterDeclaration> {
+    let d = BridgeConfig::default();
+    vec![
+        ParameterDeclaration::new("port", "/dev/ttyUSB0")
+            .description("serial device of the RS485 adapter (or the simulator's --link path)")
+            .read_only(),
+        ParameterDeclaration::new("baud_rate", i64::from(d.baud_rate))
+            .description("serial baud rate")
+            .integer_range(1_200, 12_000_000, 0)
+            .read_only(),
+        ParameterDeclaration::new("parity", "none")
+            .description("serial parity: none | even | odd (8 data bits, 1 stop bit)")
+            .read_only(),
+        ParameterDeclaration::new("timeout", d.timeout.as_secs_f64())
+            .description("reply timeout after a request has been written (s)")
+            .float_range(0.0001, 1.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("rs485_address", i64::from(d.rs485_address))
+            .description("RS485 address of the drive (1..247)")
+            .integer_range(1, 247, 0)
+            .read_only(),
+        ParameterDeclaration::new("turnaround", 0.0)
+            .description("half-duplex turnaround wait after writing a request, before reading (s)")
+            .float_range(0.0, 0.01, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("rate_hz", d.rate_hz)
+            .description("control rate: request/reply cycles and joint_states per second (Hz)")
+            .float_range(1.0, 5000.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("counts_per_revolution", i64::from(d.counts_per_revolution))
+            .description("encoder counts per screw revolution")
+            .integer_range(1, i64::from(i32::MAX), 0)
+            .read_only(),
+        ParameterDeclaration::new(
+            "command_timeout_cycles",
+            i64::from(d.command_timeout_cycles),
+        )
+        .description("effort commands older than this many cycles are replaced by zero torque")
+        .integer_range(1, 100_000, 0)
+        .read_only(),
+        ParameterDeclaration::new("torque_limit", d.torque_limit)
+            .description("per-axis torque saturation (N m); changeable at run time")
+            .float_range(0.0, 100.0, 0.0),
+        ParameterDeclaration::new("auto_enable", d.auto_enable)
+            .description("enable the drive at start-up (otherwise wait for ~/enable)")
+            .read_only(),
+        ParameterDeclaration::new("drive_watchdog", 0.005)
+            .description("drive-side command watchdog configured at start-up (s, 0.0001..1)")
+            .float_range(0.0001, 1.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("reconnect_min", d.reconnect_min.as_secs_f64())
+            .description("first reconnect delay after the port vanished (s)")
+            .float_range(0.001, 60.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("reconnect_max", d.reconnect_max.as_secs_f64())
+            .description("longest reconnect delay of the exponential backoff (s)")
+            .float_range(0.001, 600.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("realtime_priority", 0i64)
+            .description("SCHED_FIFO priority of the serial thread, 1..99 (0: normal scheduling)")
+            .integer_range(0, 99, 0)
+            .read_only(),
+    ]
+}
+
+/// Builds the configuration from parameter values; the error is one line naming the
+/// parameter, the value and why.
+pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeConfig, String> {
+    let d = BridgeConfig::default();
+    let f = |name: &str, default: f64| -> Result<f64, String> {
+        match get(name) {
+            None => Ok(default),
+            Some(v) => match v.as_f64() {
+                Some(x) if x.is_finite() => Ok(x),
+                _ => Err(format!("parameter '{name}': {v:?} is not a finite number")),
+            },
+        }
+    };
+    let i = |name: &str, default: i64| -> Result<i64, String> {
+        match get(name) {
+            None => Ok(default),
+            Some(v) => v
+                .as_i64()
+                .ok_or_else(|| format!("parameter '{name}': {v:?} is not an integer")),
+        }
+    };
+    let secs = |name: &str, x: f64| -> Result<Duration, String> {
+        Duration::try_from_secs_f64(x)
+            .map_err(|_| format!("parameter '{name}': {x} is not a duration in seconds"))
+    };
+    let port = match get("port") {
+        None => d.port.clone(),
+        Some(v) => match v.as_str() {
+            Some(s) if !s.trim().is_empty() => PathBuf::from(s),
+            _ => return Err(format!("parameter 'port': {v:?} is not a device path")),
+        },
+    };
+    let parity = match get("parity") {
+        None => Parity::None,
+        Some(v) => v
+            .as_str()
+            .and_then(Parity::parse)
+            .ok_or_else(|| format!("parameter 'parity': {v:?} is not one of none, even, odd"))?,
+    };
+    let baud = i("baud_rate", i64::from(d.baud_rate))?;
+    let baud_rate = u32::try_from(baud)
+        .ok()
+        .filter(|b| *b >= 1)
+        .ok_or_else(|| format!("parameter 'baud_rate': {baud} is not a baud rate"))?;
+    let address = i("rs485_address", 1)?;
+    let rs485_address = u8::try_from(address)
+        .ok()
+        .filter(|a| (1..=247).contains(a))
+        .ok_or_else(|| format!("parameter 'rs485_address': {address} is not in 1..247"))?;
+    let rate_hz = f("rate_hz", d.rate_hz)?;
+    if rate_hz <= 0.0 {
+        return Err(format!("parameter 'rate_hz': {rate_hz} must be positive"));
+    }
+    let cpr = i("counts_per_revolution", i64::from(d.counts_per_revolution))?;
+    let counts_per_revolution = u32::try_from(cpr)
+        .ok()
+        .filter(|c| *c >= 1)
+        .ok_or_else(|| format!("parameter 'counts_per_revolution': {cpr} must be positive"))?;
+    let cycles = i("command_timeout_cycles", 3)?;
+    let command_timeout_cycles = u32::try_from(cycles)
+        .ok()
+        .filter(|c| *c >= 1)
+        .ok_or_else(|| format!("parameter 'command_timeout_cycles': {cycles} must be ≥ 1"))?;
+    let torque_limit = f("torque_limit", d.torque_limit)?;
+    if torque_limit < 0.0 {
+        return Err(format!(
+            "parameter 'torque_limit': {torque_limit} must not be negative"
+        ));
+    }
+    let auto_enable = match get("auto_enable") {
+        None => d.auto_enable,
+        Some(v) => v
+            .as_bool()
+            .ok_or_else(|| format!("parameter 'auto_enable': {v:?} is not a boolean"))?,
+    };
+    let watchdog = f("drive_watchdog", 0.005)?;
+    let watchdog_us = (watchdog * 1e6).round();
+    let range =
+        f64::from(dct0040_protocol::WATCHDOG_MIN_US)..=f64::from(dct0040_protocol::WATCHDOG_MAX_US);
+    if !range.contains(&watchdog_us) {
+        return Err(format!(
+            "parameter 'drive_watchdog': {watchdog} s is outside 0.0001..1 s"
+        ));
+    }
+    let timeout = secs("timeout", f("timeout", d.timeout.as_secs_f64())?)?;
+    if timeout.is_zero() {
+        return Err("parameter 'timeout': must be positive".into());
+    }
+    let turnaround = secs("turnaround", f("turnaround", 0.0)?)?;
+    let reconnect_min = secs("reconnect_min", f("reconnect_min", 0.1)?)?;
+    let reconnect_max = secs("reconnect_max", f("reconnect_max", 2.0)?)?;
+    if reconnect_min.is_zero() {
+        return Err("parameter 'reconnect_min': must be positive".into());
+    }
+    if reconnect_max < reconnect_min {
+        return Err(format!(
+            "parameter 'reconnect_max': {} s is below reconnect_min ({} s)",
+            reconnect_max.as_secs_f64(),
+            reconnect_min.as_secs_f64()
+        ));
+    }
+    let priority = i("realtime_priority", 0)?;
+    let realtime_priority = i32::try_from(priority)
+        .ok()
+        .filter(|p| (0..=99).contains(p))
+        .ok_or_else(|| format!("parameter 'realtime_priority': {priority} is not in 0..99"))?;
+    Ok(BridgeConfig {
+        port,
+        baud_rate,
+        parity,
+        timeout,
+        rs485_address,
+        turnaround,
+        rate_hz,
+        counts_per_revolution,
+        command_timeout_cycles,
+        torque_limit,
+        auto_enable,
+        drive_watchdog_us: watchdog_us as u32,
+        reconnect_min,
+        reconnect_max,
+        realtime_priority,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn with(pairs: &[(&str, ParamValue)]) -> Result<BridgeConfig, String> {
+        let map: BTreeMap<String, ParamValue> = pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        from_lookup(|name| map.get(name).cloned())
+    }
+
+    #[test]
+    fn defaults_match_the_declarations() {
+        let from_decls: BTreeMap<String, ParamValue> = declarations()
+            .into_iter()
+            .map(|d| (d.name, d.default))
+            .collect();
+        let c = from_lookup(|n| from_decls.get(n).cloned()).unwrap();
+        assert_eq!(c, BridgeConfig::default());
+        assert_eq!(c.drive_watchdog_us, 5000);
+        assert_eq!(c.period(), Duration::from_millis(1));
+    }
+
+    #[test]
+    fn bad_values_name_the_parameter() {
+        let e = with(&[("parity", "mark".into())]).unwrap_err();
+        assert!(e.contains("'parity'") && e.contains("mark"), "{e}");
+        assert_eq!(
+            with(&[("parity", "even".into())]).unwrap().parity,
+            Parity::Even
+        );
+        let e = with(&[("reconnect_min", 3.0.into()), ("reconnect_max", 1.0.into())]).unwrap_err();
+        assert!(e.contains("reconnect_max"), "{e}");
+        let e = with(&[("port", "".into())]).unwrap_err();
+        assert!(e.contains("'port'"), "{e}");
+        let e = with(&[("drive_watchdog", 2.0.into())]).unwrap_err();
+        assert!(e.contains("drive_watchdog"), "{e}");
+        let e = with(&[("rs485_address", 0i64.into())]).unwrap_err();
+        assert!(e.contains("rs485_address"), "{e}");
+    }
+}

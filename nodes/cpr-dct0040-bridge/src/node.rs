@@ -1,0 +1,483 @@
+//! The DDS side of the bridge: /cpr/effort_command and /cpr/estop in, /cpr/joint_states and
+//! /diagnostics out, the `~/enable` service. It never touches the serial port; it reads
+//! and writes the latest-value slots of [`Shared`].
+
+use crate::config::BridgeConfig;
+use crate::safety::{staleness_limit, validate_command, Rejection};
+use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
+use cpr_msgs::sensor_msgs::JointState;
+use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header};
+use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
+use cpr_params::ParamValue;
+use cpr_ros::{
+    shutdown_signal, time, Diagnostics, Level, RosNode, StartupError, Status, TopicRole, Wire,
+};
+use dct0040_protocol::{NackCode, StatusBits};
+use futures::StreamExt;
+use ros2_client::RmwRequestId;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Joint names, in axis order.
+pub const JOINT_NAMES: [&str; 3] = ["screw_1", "screw_2", "screw_3"];
+
+/// How long `~/enable` waits for the drive to reach the requested state.
+const ENABLE_WAIT: Duration = Duration::from_millis(1000);
+
+/// The JointState message of a sample.
+pub fn joint_state(sample: &StateSample) -> JointState {
+    JointState {
+        header: Header {
+            stamp: time::from_system_time(sample.stamp),
+            frame_id: String::new(),
+        },
+        name: JOINT_NAMES.iter().map(|n| n.to_string()).collect(),
+        position: sample.position.to_vec(),
+        velocity: sample.velocity.to_vec(),
+        effort: sample.effort.to_vec(),
+    }
+}
+
+struct PendingEnable {
+    id: RmwRequestId,
+    want: bool,
+    deadline: Instant,
+}
+
+/// What the DDS side counts itself.
+#[derive(Default)]
+struct CommandCounters {
+    received: u64,
+    rejected: u64,
+    last_rejection: Option<Rejection>,
+}
+
+/// Runs the DDS side until SIGINT/SIGTERM.
+pub async fn run(
+    node: &mut RosNode,
+    config: &BridgeConfig,
+    shared: Arc<Shared>,
+) -> Result<(), StartupError> {
+    let log = node.logger();
+    let joint_states = node.publisher::<JointState>("joint_states", TopicRole::Sensor)?;
+    let efforts = node.subscription::<Float64MultiArray>("effort_command", TopicRole::Command)?;
+    let estop = node.subscription::<Bool>("estop", TopicRole::Latched)?;
+    let enable = node.service::<SetBool>("~/enable")?;
+    let diagnostics = Diagnostics::new(node)?;
+    let mut changes = node
+        .take_parameter_changes()
+        .ok_or_else(|| StartupError::Dds("parameter changes already taken".into()))?;
+    log.info(&format!(
+        "{} up: port {} at {} baud, {} Hz, torque limit {} N m, drive watchdog {} ms, auto_enable {}",
+        node.fully_qualified_name(),
+        config.port.display(),
+        config.baud_rate,
+        config.rate_hz,
+        config.torque_limit,
+        f64::from(config.drive_watchdog_us) / 1000.0,
+        config.auto_enable
+    ));
+
+    let effort_stream = efforts.async_stream();
+    tokio::pin!(effort_stream);
+    let estop_stream = estop.async_stream();
+    tokio::pin!(estop_stream);
+    let enable_stream = enable.receive_request_stream();
+    tokio::pin!(enable_stream);
+    let shutdown = shutdown_signal();
+    tokio::pin!(shutdown);
+    let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
+    let mut poll_tick = tokio::time::interval(Duration::from_millis(10));
+    poll_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+
+    let mut counters = CommandCounters::default();
+    let mut pending: Vec<PendingEnable> = Vec::new();
+    let mut reporter = Reporter::new(config.clone());
+    let mut last_event_publish = Instant::now()
+        .checked_sub(Duration::from_secs(1))
+        .unwrap_or_else(Instant::now);
+    let mut event_due = false;
+    let control = &shared.control;
+
+    loop {
+        tokio::select! {
+            _ = shared.state_ready.notified() => {
+                let sample = *lock(&shared.state);
+                if let Some(sample) = sample {
+                    let _ = joint_states.publish(joint_state(&sample));
+                }
+            }
+            Some(received) = effort_stream.next() => {
+                if let Ok((msg, _)) = received {
+                    let now = Instant::now();
+                    match validate_command(&msg.data) {
+                        Ok(torques) => {
+                            *lock(&shared.command) = CommandSlot { torques, received: Some(now), rejected: false };
+                            counters.received += 1;
+                        }
+                        Err(why) => {
+                            *lock(&shared.command) = CommandSlot { torques: [0.0; 3], received: Some(now), rejected: true };
+                            if counters.rejected == 0 || counters.last_rejection != Some(why) {
+                                log.warn(&format!("effort command rejected ({why}): zero torque"));
+                            }
+                            counters.rejected += 1;
+                            counters.last_rejection = Some(why);
+                            event_due = true;
+                        }
+                    }
+                }
+            }
+            Some(received) = estop_stream.next() => {
+                if let Ok((msg, _)) = received {
+                    let was = control.estop_active.swap(msg.data, Ordering::AcqRel);
+                    if msg.data {
+                        control.estop_latched.store(true, Ordering::Release);
+                        if !was {
+                            log.error("e-stop: zero torque, drive disabled (latched until estop false and ~/enable true)");
+                        }
+                    } else if was {
+                        log.warn("e-stop released; the drive stays disabled until ~/enable true");
+                    }
+                    event_due = true;
+                }
+            }
+            Some(request) = enable_stream.next() => {
+                if let Ok((id, Wire(req))) = request {
+                    if req.data && control.estop_active.load(Ordering::Acquire) {
+                        let _ = enable.send_response(id, Wire(SetBoolResponse {
+                            success: false,
+                            message: "e-stop active: publish false on estop first".into(),
+                        }));
+                    } else {
+                        if req.data {
+                            control.estop_latched.store(false, Ordering::Release);
+                            control.reset_generation.fetch_add(1, Ordering::AcqRel);
+                        }
+                        control.enable_requested.store(req.data, Ordering::Release);
+                        log.info(if req.data { "enable requested" } else { "disable requested" });
+                        pending.push(PendingEnable { id, want: req.data, deadline: Instant::now() + ENABLE_WAIT });
+                    }
+                }
+            }
+            _ = poll_tick.tick() => {
+                if !pending.is_empty() {
+                    let report = *lock(&shared.report);
+                    let enabled = report.drive_status.map(|s| StatusBits(s).contains(StatusBits::ENABLED));
+                    let now = Instant::now();
+                    pending.retain(|p| {
+                        let reached = enabled == Some(p.want);
+                        if !reached && now < p.deadline {
+                            return true;
+                        }
+                        let message = if reached {
+                            if p.want { "drive enabled".to_string() } else { "drive disabled".to_string() }
+                        } else {
+                            format!("drive not {} yet: {}", if p.want { "enabled" } else { "disabled" }, drive_summary(&report, &lock(&shared.last_error)))
+                        };
+                        let _ = enable.send_response(p.id, Wire(SetBoolResponse { success: reached, message }));
+                        false
+                    });
+                }
+                if event_due && last_event_publish.elapsed() >= Duration::from_millis(100) {
+                    event_due = false;
+                    last_event_publish = Instant::now();
+                    let statuses = reporter.statuses(&shared, &counters);
+                    reporter.log_changes(&log, &statuses);
+                    diagnostics.publish(&statuses);
+                }
+            }
+            _ = shared.event.notified() => {
+                event_due = true;
+            }
+            _ = diag_tick.tick() => {
+                last_event_publish = Instant::now();
+                event_due = false;
+                let statuses = reporter.statuses(&shared, &counters);
+                reporter.log_changes(&log, &statuses);
+                diagnostics.publish(&statuses);
+            }
+            Some(change) = changes.recv() => {
+                if let ("torque_limit", ParamValue::Double(v)) = (change.name.as_str(), &change.value) {
+                    control.set_torque_limit(*v);
+                    log.info(&format!("torque limit now {v} N m"));
+                }
+            }
+            _ = &mut shutdown => {
+                log.info("shutting down: zero torque, drive disabled");
+                return Ok(());
+            }
+        }
+    }
+}
+
+fn drive_summary(report: &LinkReport, last_error: &str) -> String {
+    if !report.connected {
+        return if last_error.is_empty() {
+            "link down".into()
+        } else {
+            last_error.to_string()
+        };
+    }
+    match report.drive_status {
+        None => "no reply from the drive".into(),
+        Some(s) => {
+            let mut text = format!("status {:?}", StatusBits(s));
+            if let Some((cmd, code)) = report.last_nack {
+                text.push_str(&format!(
+                    ", last refusal of command 0x{cmd:02X}: {:?}",
+                    NackCode(code)
+                ));
+            }
+            text
+        }
+    }
+}
+
+/// Builds the /diagnostics statuses from the shared report and remembers what it said.
+struct Reporter {
+    config: BridgeConfig,
+    previous: LinkReport,
+    previous_rejected: u64,
+    last_logged: [Option<(Level, Instant)>; 3],
+}
+
+impl Reporter {
+    fn new(config: BridgeConfig) -> Self {
+        Reporter {
+            config,
+            previous: LinkReport::default(),
+            previous_rejected: 0,
+            last_logged: [None, None, None],
+        }
+    }
+
+    fn statuses(&mut self, shared: &Shared, counters: &CommandCounters) -> Vec<Status> {
+        let r = *lock(&shared.report);
+        let last_error = lock(&shared.last_error).clone();
+        let slot = *lock(&shared.command);
+        let control = &shared.control;
+        let p = self.previous;
+
+        // Serial link.
+        let new_timeouts = r.timeouts.saturating_sub(p.timeouts);
+        let new_crc = r.crc_errors.saturating_sub(p.crc_errors);
+        let new_garbage = r.garbage_bytes.saturating_sub(p.garbage_bytes);
+        let new_framing = r.framing_errors.saturating_sub(p.framing_errors);
+        let (level, message) = if !r.connected {
+            (
+                Level::Error,
+                if last_error.is_empty() {
+                    format!("{} not open yet", self.config.port.display())
+                } else {
+                    last_error.clone()
+                },
+            )
+        } else if r.drive_status.is_none() && new_timeouts > 0 {
+            (
+                Level::Error,
+                format!(
+                    "no reply from drive {} ({} timeouts)",
+                    self.config.rs485_address, new_timeouts
+                ),
+            )
+        } else if new_timeouts + new_crc + new_garbage + new_framing > 0 {
+            (Level::Warn, format!("since last report: {new_timeouts} timeouts, {new_crc} CRC errors, {new_framing} framing errors, {new_garbage} garbage bytes"))
+        } else {
+            (
+                Level::Ok,
+                format!(
+                    "{} at {} baud",
+                    self.config.port.display(),
+                    self.config.baud_rate
+                ),
+            )
+        };
+        let link = Status::new("serial link", level, message)
+            .value("port", self.config.port.display())
+            .value("baud_rate", self.config.baud_rate)
+            .value("connected", r.connected)
+            .value("frames_ok", r.frames_ok)
+            .value("crc_errors", r.crc_errors)
+            .value("garbage_bytes", r.garbage_bytes)
+            .value("framing_errors", r.framing_errors)
+            .value("timeouts", r.timeouts)
+            .value("late_replies", r.late_replies)
+            .value("bad_replies", r.bad_replies)
+            .value("nacks", r.nacks)
+            .value("reconnects", r.reconnects)
+            .value("disconnects", r.disconnects)
+            .value("cycles", r.cycles)
+            .value("overruns", r.overruns)
+            .value("state_rate_hz", format!("{:.1}", r.state_rate_hz))
+            .value("cycle_time_us_p50", r.round_trip.p50_us)
+            .value("cycle_time_us_p99", r.round_trip.p99_us)
+            .value("cycle_time_us_max", r.round_trip.max_us)
+            .value("period_us_p50", r.period.p50_us)
+            .value("period_us_max", r.period.max_us);
+
+        // Effort commands.
+        let limit = staleness_limit(self.config.command_timeout_cycles, self.config.rate_hz);
+        let age = slot.received.map(|t| t.elapsed());
+        let new_rejected = counters.rejected.saturating_sub(self.previous_rejected);
+        let new_stale = r.stale_episodes.saturating_sub(p.stale_episodes);
+        let (level, message) = if new_rejected > 0 || slot.rejected {
+            let why = counters
+                .last_rejection
+                .map(|w| w.to_string())
+                .unwrap_or_default();
+            (
+                Level::Error,
+                format!("{new_rejected} effort commands rejected ({why}): zero torque"),
+            )
+        } else if age.is_some_and(|a| a > limit) || new_stale > 0 {
+            (
+                Level::Error,
+                format!(
+                    "effort commands stale (older than {} cycles): zero torque",
+                    self.config.command_timeout_cycles
+                ),
+            )
+        } else if age.is_none() {
+            (
+                Level::Warn,
+                "no effort command received yet: zero torque".to_string(),
+            )
+        } else if r.saturated_cycles > p.saturated_cycles {
+            (
+                Level::Warn,
+                format!("torque saturated at {} N m", control.torque_limit()),
+            )
+        } else {
+            (Level::Ok, "fresh effort commands".to_string())
+        };
+        let commands = Status::new("effort commands", level, message)
+            .value(
+                "command_age_ms",
+                age.map(|a| format!("{:.1}", a.as_secs_f64() * 1e3))
+                    .unwrap_or_else(|| "none".into()),
+            )
+            .value(
+                "command_timeout_ms",
+                format!("{:.1}", limit.as_secs_f64() * 1e3),
+            )
+            .value("commands_received", counters.received)
+            .value("rejected", counters.rejected)
+            .value("stale_episodes", r.stale_episodes)
+            .value("stale", r.stale_now || age.is_some_and(|a| a > limit))
+            .value("saturated_cycles", r.saturated_cycles)
+            .value("torque_limit", control.torque_limit());
+
+        // Drive.
+        let status = r.drive_status.map(StatusBits);
+        let enabled = status.is_some_and(|s| s.contains(StatusBits::ENABLED));
+        let estop_active = control.estop_active.load(Ordering::Acquire);
+        let estop_latched = control.estop_latched.load(Ordering::Acquire);
+        let requested = control.enable_requested.load(Ordering::Acquire);
+        let (level, message) = if estop_active {
+            (
+                Level::Error,
+                "e-stop active: zero torque, drive disabled".to_string(),
+            )
+        } else if estop_latched {
+            (
+                Level::Error,
+                "e-stop latched: drive disabled until ~/enable true".to_string(),
+            )
+        } else if status
+            .is_some_and(|s| s.intersects(StatusBits::FAULT | StatusBits::WATCHDOG_TRIPPED))
+        {
+            (
+                Level::Error,
+                format!("drive fault: {}", drive_summary(&r, &last_error)),
+            )
+        } else if requested && !enabled {
+            (
+                Level::Error,
+                format!("drive not enabled: {}", drive_summary(&r, &last_error)),
+            )
+        } else if !requested {
+            (Level::Warn, "disabled (call ~/enable true)".to_string())
+        } else {
+            (Level::Ok, "enabled".to_string())
+        };
+        let drive = Status::new("drive", level, message)
+            .value("enabled", enabled)
+            .value("enable_requested", requested)
+            .value("estop", estop_active)
+            .value("estop_latched", estop_latched)
+            .value(
+                "status_bits",
+                status
+                    .map(|s| format!("{s:?}"))
+                    .unwrap_or_else(|| "unknown".into()),
+            )
+            .value("rs485_address", self.config.rs485_address)
+            .value(
+                "drive_watchdog_ms",
+                f64::from(self.config.drive_watchdog_us) / 1000.0,
+            )
+            .value(
+                "last_nack",
+                r.last_nack
+                    .map(|(c, k)| format!("0x{c:02X}: {:?}", NackCode(k)))
+                    .unwrap_or_else(|| "none".into()),
+            );
+
+        self.previous = r;
+        self.previous_rejected = counters.rejected;
+        vec![link, commands, drive]
+    }
+
+    /// Logs a component whose level differs from the one last logged for it, at most once
+    /// a second per component (the diagnostics carry the details; a flapping condition on a
+    /// loaded machine must not flood stderr).
+    fn log_changes(&mut self, log: &cpr_ros::Logger, statuses: &[Status]) {
+        let now = Instant::now();
+        for (slot, s) in self.last_logged.iter_mut().zip(statuses) {
+            let changed = slot.as_ref().is_none_or(|(l, _)| *l != s.level);
+            let due = slot
+                .as_ref()
+                .is_none_or(|(_, t)| now.duration_since(*t) >= Duration::from_secs(1));
+            if !(changed && due) {
+                continue;
+            }
+            let text = format!("{}: {}", s.component, s.message);
+            match s.level {
+                Level::Ok if slot.is_some() => log.info(&text),
+                Level::Ok => {}
+                Level::Warn => log.warn(&text),
+                _ => log.error(&text),
+            }
+            *slot = Some((s.level, now));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, UNIX_EPOCH};
+
+    #[test]
+    fn a_sample_becomes_a_joint_state_stamped_at_its_arrival() {
+        let stamp = UNIX_EPOCH + Duration::new(1_765_000_000, 123_456_789);
+        let sample = StateSample {
+            stamp,
+            position: [0.1, -0.2, 0.3],
+            velocity: [1.0, 2.0, 3.0],
+            effort: [0.01, 0.0, -0.02],
+            status: 1,
+            commanded: [0.0; 3],
+            cycle: 7,
+        };
+        let js = joint_state(&sample);
+        assert_eq!(js.header.stamp.sec, 1_765_000_000);
+        assert_eq!(js.header.stamp.nanosec, 123_456_789);
+        assert_eq!(js.header.frame_id, "");
+        assert_eq!(js.name, ["screw_1", "screw_2", "screw_3"]);
+        assert_eq!(js.position, [0.1, -0.2, 0.3]);
+        assert_eq!(js.velocity, [1.0, 2.0, 3.0]);
+        assert_eq!(js.effort, [0.01, 0.0, -0.02]);
+    }
+}

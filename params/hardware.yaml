@@ -1,0 +1,39 @@
+# The stack on the real DCT0040 over RS485 (`cpr-launch launch-scripts/hardware.yaml`):
+# the prototype robot of Li & Xu (Tables I and II) and the settings of the bridge.
+# SI units: metres, radians, seconds, newton-metres.
+/**:
+  ros__parameters:
+    geometry:
+      base_radius: 0.150
+      platform_radius: 0.020
+      leg_length: 0.180
+      rail_angle: 0.7853981633974483      # 45 deg
+      twist_angle: 0.0
+      half_stroke: 0.050
+      ujoint_limit: 0.3839724354387525    # 22 deg
+    dynamics:
+      platform_mass: 0.4
+      nut_mass: 0.4
+      leg_mass: 0.2
+      screw_lead: 0.003
+      screw_pitch_diameter: 0.015
+      screw_friction_coefficient: 0.1
+      gravity: 9.80665
+
+/cpr/cpr_dct0040_bridge:
+  ros__parameters:
+    port: /dev/ttyUSB0          # the USB-RS485 adapter (set its FTDI latency timer to 1 ms)
+    baud_rate: 1000000          # 1 kHz needs >= ~820 kbaud 8N1 (measured); 921600 is the lowest standard rate with margin
+    parity: none                # none | even | odd
+    timeout: 0.002              # reply timeout after the request is written (s)
+    rs485_address: 1
+    turnaround: 0.0             # extra half-duplex wait before reading (s)
+    rate_hz: 1000.0
+    counts_per_revolution: 16384
+    command_timeout_cycles: 3   # older effort commands -> zero torque + ERROR diagnostic
+    torque_limit: 0.5           # per axis (N m); changeable at run time
+    auto_enable: true
+    drive_watchdog: 0.005       # drive-side: no SetTorques for 5 ms -> zero torque, disabled
+    reconnect_min: 0.1          # backoff when the port vanishes (s)
+    reconnect_max: 2.0
+    realtime_priority: 0        # SCHED_FIFO priority of the serial thread (0: off)

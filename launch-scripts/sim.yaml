@@ -1,6 +1,6 @@
 # The whole stack on the simulated DCT0040; `cpr-launch sim` runs this file.
 # Variables: ${run_dir} (a fresh directory of this run), ${params} (the parameter file),
-# ${trajectory_mode}, ${auto_start} (from --mode), ${mode}.
+# ${trajectory_mode}, ${auto_start}, ${kp}, ${kd} (from --mode), ${mode}.
 nodes:
   - name: dct0040-sim
     executable: dct0040-sim
@@ -16,7 +16,7 @@ nodes:
     ready: {log: " up", timeout: 15}
   - name: controller
     executable: cpr-controller
-    args: [--ros-args, --params-file, "${params}"]
+    args: [--ros-args, --params-file, "${params}", -p, "kp:=${kp}", -p, "kd:=${kd}"]
     ready: {log: " up", timeout: 15}
   - name: trajectory
     executable: cpr-trajectory

@@ -32,7 +32,7 @@ pub fn binary(name: &str) -> PathBuf {
         }
     }
     panic!(
-        "{name} is not built in {}: run `cargo test --workspace` (which builds every binary and example)",
+        "{name} is not built in {}: run `cargo build --workspace --bins --examples` first (as .ci/run does)",
         profile_dir.display()
     );
 }

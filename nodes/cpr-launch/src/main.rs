@@ -106,11 +106,16 @@ fn main() {
                     p
                 }
             };
-            let (trajectory_mode, auto_start) = match mode.as_str() {
-                "cpr" => ("continuous", "true"),
-                "paper-trajectory" => ("paper-trajectory", "true"),
-                _ => ("idle", "false"),
+            // Against the chest the paper's PD (K_P = 625, K_D = 50 on the tiny joint inertia
+            // of eq 24) is far too soft: the cpr mode uses ω_n = 100 rad/s with the
+            // disturbance observer; eq 33 runs with the paper's gains.
+            let (trajectory_mode, auto_start, kp, kd) = match mode.as_str() {
+                "cpr" => (compression_mode(&params_path), "true", "10000.0", "200.0"),
+                "paper-trajectory" => ("paper-trajectory", "true", "625.0", "50.0"),
+                _ => ("idle", "false", "625.0", "50.0"),
             };
+            variables.insert("kp".into(), kp.into());
+            variables.insert("kd".into(), kd.into());
             variables.insert("mode".into(), mode.clone());
             variables.insert("trajectory_mode".into(), trajectory_mode.into());
             variables.insert("auto_start".into(), auto_start.into());
@@ -156,6 +161,21 @@ fn main() {
     let code = supervisor::run(launch, duration, params_path);
     let _ = std::fs::remove_dir_all(&run_dir);
     std::process::exit(code);
+}
+
+/// The compression mode (`continuous`, `30:2`, `15:2`) the params file gives the trajectory
+/// node, `continuous` when it gives none.
+fn compression_mode(params: &std::path::Path) -> &'static str {
+    let mode = cpr_params::ParameterFile::load(params).ok().and_then(|f| {
+        f.parameters_for("/cpr/cpr_trajectory")
+            .get("mode")
+            .and_then(|v| v.as_str().map(str::to_owned))
+    });
+    match mode.as_deref() {
+        Some("30:2") => "30:2",
+        Some("15:2") => "15:2",
+        _ => "continuous",
+    }
 }
 
 /// A params file must exist and parse before anything starts.

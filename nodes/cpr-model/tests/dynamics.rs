@@ -67,10 +67,13 @@ fn check_power_balance(
 ) -> Result<(), TestCaseError> {
     let (theta, theta_dot, theta_ddot) = trajectory.at(model, t);
     let tau = inverse_dynamics(model, &theta, &theta_dot, &theta_ddot).unwrap();
-    let h = 1e-5;
-    let (tp, tdp, _) = trajectory.at(model, t + h);
-    let (tm, tdm, _) = trajectory.at(model, t - h);
-    let energy_rate = (energy(model, &tp, &tdp) - energy(model, &tm, &tdm)) / (2.0 * h);
+    // Fourth-order central difference of the energy (error O(h⁴)).
+    let h = 1e-4;
+    let e = |dt: f64| {
+        let (th, thd, _) = trajectory.at(model, t + dt);
+        energy(model, &th, &thd)
+    };
+    let energy_rate = (-e(2.0 * h) + 8.0 * e(h) - 8.0 * e(-h) + e(-2.0 * h)) / (12.0 * h);
     // Virtual work on the nuts: f = τ / r (eq 20), q̇ = k θ̇ (eq 2).
     let nut_force = tau / model.torque_per_nut_force;
     let nut_power = nut_force.dot(&(theta_dot * model.nut_travel_per_radian));

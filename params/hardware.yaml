@@ -37,3 +37,22 @@
     reconnect_min: 0.1          # backoff when the port vanishes (s)
     reconnect_max: 2.0
     realtime_priority: 0        # SCHED_FIFO priority of the serial thread (0: off)
+
+/cpr/cpr_ik:
+  ros__parameters:
+    min_conditioning_index: 0.05
+
+/cpr/cpr_controller:
+  ros__parameters:
+    kp: 625.0                   # the paper's gains in free motion; 10000 / 200 in contact (see README)
+    kd: 50.0
+    torque_limit: 0.5
+    load_compensation: true
+    observer_bandwidth: 150.0
+
+/cpr/cpr_trajectory:
+  ros__parameters:
+    mode: idle                  # clinicians start compressions by the services
+    rate_per_min: 102.0
+    depth: 0.053
+    ventilation_pause: 3.0

@@ -1,0 +1,32 @@
+"""ROS 2 launch file for the real DCT0040 (RS485 adapter on /dev/ttyUSB0), for sites that use
+`ros2 launch`; the same set as launch-scripts/hardware.yaml.
+
+    ros2 launch launch-scripts/cpr_hardware.launch.py bin_dir:=/opt/cpr/bin params:=/opt/cpr/params/hardware.yaml
+"""
+
+import os
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+
+
+def generate_launch_description():
+    bin_dir = LaunchConfiguration("bin_dir")
+    params = LaunchConfiguration("params")
+    port = LaunchConfiguration("port")
+
+    def node(executable, *args):
+        return ExecuteProcess(cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
+                              output="screen", name=executable)
+
+    ros_args = ["--ros-args", "--params-file", params]
+    return LaunchDescription([
+        DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
+        DeclareLaunchArgument("params", default_value=os.path.join(os.getcwd(), "params", "hardware.yaml")),
+        DeclareLaunchArgument("port", default_value="/dev/ttyUSB0"),
+        node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port]),
+        node("cpr-ik", *ros_args),
+        node("cpr-controller", *ros_args),
+        node("cpr-trajectory", *ros_args, "-p", "mode:=idle"),
+    ])

@@ -1,0 +1,51 @@
+"""ROS 2 launch file for sites that use `ros2 launch`: the whole stack on the simulated DCT0040,
+the same binaries and --ros-args as `cpr-launch sim` (launch-scripts/sim.yaml).
+
+    ros2 launch launch-scripts/cpr_sim.launch.py bin_dir:=$PWD/target/release params:=$PWD/params/sim.yaml mode:=continuous
+
+The Rust binaries are not ament packages, so they are started with ExecuteProcess from
+`bin_dir`. The simulator's link is /tmp/cpr_dct0040 unless `link:=` says otherwise.
+"""
+
+import os
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, TimerAction
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+
+
+def generate_launch_description():
+    bin_dir = LaunchConfiguration("bin_dir")
+    params = LaunchConfiguration("params")
+    mode = LaunchConfiguration("mode")
+    link = LaunchConfiguration("link")
+    kp = LaunchConfiguration("kp")
+    kd = LaunchConfiguration("kd")
+
+    def node(executable, *args):
+        return ExecuteProcess(
+            cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
+            output="screen",
+            name=executable,
+        )
+
+    ros_args = ["--ros-args", "--params-file", params]
+    return LaunchDescription([
+        DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
+        DeclareLaunchArgument("params", default_value=os.path.join(os.getcwd(), "params", "sim.yaml")),
+        DeclareLaunchArgument("mode", default_value="continuous",
+                              description="continuous | 30:2 | 15:2 | paper-trajectory | idle"),
+        DeclareLaunchArgument("link", default_value="/tmp/cpr_dct0040"),
+        DeclareLaunchArgument("kp", default_value="10000.0", description="625.0 for the paper's gains"),
+        DeclareLaunchArgument("kd", default_value="200.0", description="50.0 for the paper's gains"),
+        node("dct0040-sim", "--link", link, "--params", params, "--chest-height", "-0.128"),
+        # The link appears within a second; the nodes retry the port anyway.
+        TimerAction(period=1.0, actions=[
+            node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link]),
+            node("cpr-ik", *ros_args),
+            node("cpr-controller", *ros_args, "-p", ["kp:=", kp], "-p", ["kd:=", kd]),
+        ]),
+        TimerAction(period=3.0, actions=[
+            node("cpr-trajectory", *ros_args, "-p", ["mode:=", mode], "-p", "auto_start:=true"),
+        ]),
+    ])

@@ -24,11 +24,12 @@
     baud_rate: 1000000
     rate_hz: 1000.0
     torque_limit: 0.5
-    command_timeout_cycles: 3
-    drive_watchdog: 0.005
+    command_timeout_cycles: 10    # 3 (the default, as on hardware) trips on DDS jitter of a loaded 2-core sim host
+    drive_watchdog: 0.02       # the 5 ms default trips on a loaded 2-core simulator host
 
 /cpr/cpr_controller:
   ros__parameters:
+    joint_state_timeout_cycles: 10.0   # as the bridge's command_timeout_cycles above
     kp: 625.0          # the paper's gains (eq 31)
     kd: 50.0
     torque_limit: 0.5

@@ -15,7 +15,15 @@ pub fn repo_root() -> PathBuf {
 }
 
 /// A binary (or example) built by `cargo test --workspace` in the same target directory.
+///
+/// `CPR_BIN_DIR` overrides the directory (e.g. `target/release` for timing-sensitive runs).
 pub fn binary(name: &str) -> PathBuf {
+    if let Some(dir) = std::env::var_os("CPR_BIN_DIR") {
+        let candidate = PathBuf::from(dir).join(name);
+        if candidate.exists() {
+            return candidate;
+        }
+    }
     let exe = std::env::current_exe().unwrap_or_default();
     // target/<profile>/deps/<test> → target/<profile>
     let profile_dir = exe
@@ -81,23 +89,39 @@ impl Drop for NetNs {
     }
 }
 
-/// A child process killed (SIGKILL) and reaped when dropped.
+/// A child process killed (SIGKILL) and reaped when dropped. Its stdout and stderr are read
+/// from the start by threads of their own, so no child ever blocks on a full pipe.
 pub struct ChildGuard {
     pub child: Option<Child>,
     pub label: String,
+    readers: Vec<std::thread::JoinHandle<Vec<u8>>>,
+}
+
+fn collect(
+    stream: Option<impl std::io::Read + Send + 'static>,
+) -> std::thread::JoinHandle<Vec<u8>> {
+    std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        if let Some(mut s) = stream {
+            let _ = s.read_to_end(&mut bytes);
+        }
+        bytes
+    })
 }
 
 impl ChildGuard {
     pub fn spawn(label: &str, mut command: Command) -> ChildGuard {
-        let child = command
+        let mut child = command
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("spawn {label}: {e}"));
+        let readers = vec![collect(child.stdout.take()), collect(child.stderr.take())];
         ChildGuard {
             child: Some(child),
             label: label.into(),
+            readers,
         }
     }
 
@@ -113,32 +137,9 @@ impl ChildGuard {
             .status();
     }
 
-    /// Waits up to `timeout` for the child to exit; returns its output, or kills it. Output
-    /// is read while waiting, so a child that prints a lot cannot block on a full pipe.
+    /// Waits up to `timeout` for the child to exit; returns its output, or kills it.
     pub fn wait_with_timeout(mut self, timeout: Duration) -> Option<Output> {
         let mut child = self.child.take()?;
-        let reader = |stream: Option<Box<dyn std::io::Read + Send>>| {
-            std::thread::spawn(move || {
-                let mut bytes = Vec::new();
-                if let Some(mut s) = stream {
-                    let _ = s.read_to_end(&mut bytes);
-                }
-                bytes
-            })
-        };
-        use std::io::Read;
-        let stdout = reader(
-            child
-                .stdout
-                .take()
-                .map(|s| Box::new(s) as Box<dyn Read + Send>),
-        );
-        let stderr = reader(
-            child
-                .stderr
-                .take()
-                .map(|s| Box::new(s) as Box<dyn Read + Send>),
-        );
         let start = Instant::now();
         let status = loop {
             match child.try_wait() {
@@ -153,8 +154,11 @@ impl ChildGuard {
                 }
             }
         };
-        let stdout = stdout.join().unwrap_or_default();
-        let stderr = stderr.join().unwrap_or_default();
+        let mut outputs = std::mem::take(&mut self.readers)
+            .into_iter()
+            .map(|r| r.join().unwrap_or_default());
+        let stdout = outputs.next().unwrap_or_default();
+        let stderr = outputs.next().unwrap_or_default();
         match status {
             Some(status) => Some(Output {
                 status,

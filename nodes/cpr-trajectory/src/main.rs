@@ -28,27 +28,6 @@ use std::time::{Duration, Instant};
 
 const PROGRAM: &str = "cpr-trajectory";
 
-fn prototype_values() -> [f64; 14] {
-    let p = RobotParams::prototype();
-    let (g, d) = (p.geometry, p.dynamics);
-    [
-        g.base_radius,
-        g.platform_radius,
-        g.leg_length,
-        g.rail_angle,
-        g.twist_angle,
-        g.half_stroke,
-        g.ujoint_limit,
-        d.platform_mass,
-        d.nut_mass,
-        d.leg_mass,
-        d.screw_lead,
-        d.screw_pitch_diameter,
-        d.screw_friction_coefficient,
-        d.gravity,
-    ]
-}
-
 fn declarations() -> Vec<ParameterDeclaration> {
     let mut v = vec![
         ParameterDeclaration::new("mode", "continuous")
@@ -86,16 +65,7 @@ fn declarations() -> Vec<ParameterDeclaration> {
             .float_range(0.0, 0.1, 0.0)
             .read_only(),
     ];
-    for (name, value) in cpr_model::params::PARAMETER_NAMES
-        .iter()
-        .zip(prototype_values())
-    {
-        v.push(
-            ParameterDeclaration::new(*name, value)
-                .description("robot model (params/*.yaml)")
-                .read_only(),
-        );
-    }
+    v.extend(cpr_ros::robot_parameter_declarations());
     v
 }
 

@@ -117,7 +117,12 @@ fn the_platform_follows_eq33_on_the_simulator() {
     let t0 = offsets[offsets.len() / 2];
     assert!((t0 - candidate).abs() < 0.5, "t0 {t0} far from {candidate}");
     // From then on the setpoints are eq 33 itself.
-    for s in setpoints.iter().filter(|s| stamp(s) > t0 + 0.01) {
+    // (Up to 8 s: at the end of the run the launcher stops the trajectory node, which then
+    // slows down along the path.)
+    for s in setpoints
+        .iter()
+        .filter(|s| stamp(s) > t0 + 0.01 && stamp(s) < t0 + 8.0)
+    {
         let t = stamp(s) - t0;
         assert!(
             norm(xyz(&s["position"]), eq33(t)) < 2e-4,
@@ -131,7 +136,7 @@ fn the_platform_follows_eq33_on_the_simulator() {
     let mut checked = 0;
     for p in &positions {
         let t = stamp(p) - t0;
-        if !(0.3..=9.0).contains(&t) {
+        if !(0.3..=8.0).contains(&t) {
             continue;
         }
         let e = norm(xyz(&p["point"]), eq33(t));

@@ -1,0 +1,1 @@
+//! rosbag2 bags in MCAP (see Cargo.toml description).

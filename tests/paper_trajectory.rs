@@ -4,17 +4,14 @@
 //! median error < 0.1 mm after 1 s and ≥ 95 % of the samples < 1 mm after 0.3 s.
 
 use cpr_integration_tests::{binary, ChildGuard, NetNs};
+use cpr_model::trajectory::paper::paper_trajectory;
 use serde_json::Value;
 use std::f64::consts::PI;
 use std::time::Duration;
 
-/// Eq 33 in metres: p(t) = (−0.03 sin πt, 0.03 cos πt, −0.110 + 0.020 cos(πt/2)).
+/// Eq 33 position (m) as an array.
 fn eq33(t: f64) -> [f64; 3] {
-    [
-        -0.03 * (PI * t).sin(),
-        0.03 * (PI * t).cos(),
-        -0.110 + 0.020 * (PI * t / 2.0).cos(),
-    ]
+    paper_trajectory(t).position.into()
 }
 
 fn stamp(message: &Value) -> f64 {

@@ -7,34 +7,13 @@ use cpr_model::control::{computed_torque, PdGains, ScrewSetpoint, ScrewState};
 use cpr_model::dynamics::dynamics_at_screw_state;
 use cpr_model::jacobian::screw_motion;
 use cpr_model::limits::within_limits;
+use cpr_model::trajectory::paper::paper_trajectory;
 use cpr_model::{inverse_kinematics, ModelError, RobotModel};
 use nalgebra::Vector3;
-use std::f64::consts::PI;
-
-/// The paper's test trajectory, eq 33 (m, m/s, m/s²).
-fn eq33(t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let w = PI;
-    (
-        Vector3::new(
-            -0.03 * (w * t).sin(),
-            0.03 * (w * t).cos(),
-            -0.110 + 0.020 * (w * t / 2.0).cos(),
-        ),
-        Vector3::new(
-            -0.03 * w * (w * t).cos(),
-            -0.03 * w * (w * t).sin(),
-            -0.010 * w * (w * t / 2.0).sin(),
-        ),
-        Vector3::new(
-            0.03 * w * w * (w * t).sin(),
-            -0.03 * w * w * (w * t).cos(),
-            -0.005 * w * w * (w * t / 2.0).cos(),
-        ),
-    )
-}
 
 fn setpoint_at(model: &RobotModel, t: f64) -> ScrewSetpoint {
-    let (p, v, a) = eq33(t);
+    let eq = paper_trajectory(t);
+    let (p, v, a) = (eq.position, eq.velocity, eq.acceleration);
     let c = inverse_kinematics(model, &p).unwrap();
     assert!(
         within_limits(model, &c),

@@ -4,11 +4,11 @@ use cpr_model::control::{computed_torque, PdGains, ScrewSetpoint, ScrewState};
 use cpr_model::dynamics::{dynamics_at_screw_state, inverse_dynamics};
 use cpr_model::jacobian::screw_motion;
 use cpr_model::kinematics::screw_angles_at;
+use cpr_model::trajectory::paper::paper_trajectory;
 use cpr_model::{inverse_kinematics, RobotModel, RobotParams};
 use dct0040_sim::plant::{Energy, PLANT_DT};
 use dct0040_sim::{ChestModel, LockingMode, Mismatch, Plant, PlantConfig};
 use nalgebra::Vector3;
-use std::f64::consts::PI;
 
 fn model() -> RobotModel {
     RobotModel::prototype()
@@ -252,28 +252,6 @@ fn mismatch_changes_the_acceleration_by_the_expected_amount() {
     assert!(Mismatch::parse("nut_mass=x").is_err());
 }
 
-/// The paper's eq 33 trajectory (m, m/s, m/s²), as cpr-model's tests use it.
-fn eq33(t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let w = PI;
-    (
-        Vector3::new(
-            -0.03 * (w * t).sin(),
-            0.03 * (w * t).cos(),
-            -0.110 + 0.020 * (w * t / 2.0).cos(),
-        ),
-        Vector3::new(
-            -0.03 * w * (w * t).cos(),
-            -0.03 * w * (w * t).sin(),
-            -0.010 * w * (w * t / 2.0).sin(),
-        ),
-        Vector3::new(
-            0.03 * w * w * (w * t).sin(),
-            -0.03 * w * w * (w * t).cos(),
-            -0.005 * w * w * (w * t / 2.0).cos(),
-        ),
-    )
-}
-
 /// A 1 kHz computed-torque controller with the paper's gains on the default plant
 /// (self-locking on): the joint errors follow eq 32, ë + 50 ė + 625 e = 0, i.e.
 /// e(t) = e0 (1 + 25 t) e^{−25 t} from rest error e0, along the whole eq 33 trajectory
@@ -288,7 +266,8 @@ fn track_eq33(locking: LockingMode) -> (f64, f64) {
         ..PlantConfig::default()
     });
     let sp = |t: f64| {
-        let (x, v, a) = eq33(t);
+        let eq = paper_trajectory(t);
+        let (x, v, a) = (eq.position, eq.velocity, eq.acceleration);
         let c = inverse_kinematics(&m, &x).unwrap();
         let s = screw_motion(&m, &c, &v, &a).unwrap();
         ScrewSetpoint {

@@ -1,18 +1,20 @@
 """ROS 2 launch file for the real DCT0040 (RS485 adapter on /dev/ttyUSB0), for sites that use
 `ros2 launch`; the same set as launch-scripts/hardware.yaml.
 
-    ros2 launch launch-scripts/cpr_hardware.launch.py bin_dir:=/opt/cpr/bin params:=/opt/cpr/params/hardware.yaml
+    ros2 launch launch-scripts/cpr_hardware.launch.py bin_dir:=/opt/cpr/bin params:=/opt/cpr/params/hardware.yaml [record:=/data/bag]
 """
 
 import os
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 
 
 def generate_launch_description():
     bin_dir = LaunchConfiguration("bin_dir")
+    record = LaunchConfiguration("record")
     params = LaunchConfiguration("params")
     port = LaunchConfiguration("port")
 
@@ -25,8 +27,19 @@ def generate_launch_description():
         DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
         DeclareLaunchArgument("params", default_value=os.path.join(os.getcwd(), "params", "hardware.yaml")),
         DeclareLaunchArgument("port", default_value="/dev/ttyUSB0"),
+        DeclareLaunchArgument("record", default_value="",
+                              description="bag directory for cpr-recorder; empty: no recording"),
+        # The recorder (issue 6) when record:=DIR is given, started first.
+        ExecuteProcess(
+            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record]],
+            output="screen",
+            name="cpr-recorder",
+            condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
+        ),
         node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port]),
         node("cpr-ik", *ros_args),
         node("cpr-controller", *ros_args),
         node("cpr-trajectory", *ros_args, "-p", "mode:=idle"),
+        # Safety supervisor (issue 7): trips the latched /cpr/estop on any limit.
+        node("cpr-supervisor", *ros_args),
     ])

@@ -1,7 +1,7 @@
 """ROS 2 launch file for sites that use `ros2 launch`: the whole stack on the simulated DCT0040,
 the same binaries and --ros-args as `cpr-launch sim` (launch-scripts/sim.yaml).
 
-    ros2 launch launch-scripts/cpr_sim.launch.py bin_dir:=$PWD/target/release params:=$PWD/params/sim.yaml mode:=continuous
+    ros2 launch launch-scripts/cpr_sim.launch.py bin_dir:=$PWD/target/release params:=$PWD/params/sim.yaml mode:=continuous [record:=$PWD/bag]
 
 The Rust binaries are not ament packages, so they are started with ExecuteProcess from
 `bin_dir`. The simulator's link is /tmp/cpr_dct0040 unless `link:=` says otherwise.
@@ -11,11 +11,13 @@ import os
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, TimerAction
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 
 
 def generate_launch_description():
     bin_dir = LaunchConfiguration("bin_dir")
+    record = LaunchConfiguration("record")
     params = LaunchConfiguration("params")
     mode = LaunchConfiguration("mode")
     link = LaunchConfiguration("link")
@@ -38,6 +40,15 @@ def generate_launch_description():
         DeclareLaunchArgument("link", default_value="/tmp/cpr_dct0040"),
         DeclareLaunchArgument("kp", default_value="10000.0", description="625.0 for the paper's gains"),
         DeclareLaunchArgument("kd", default_value="200.0", description="50.0 for the paper's gains"),
+        DeclareLaunchArgument("record", default_value="",
+                              description="bag directory for cpr-recorder; empty: no recording"),
+        # The recorder (issue 6) when record:=DIR is given, started first.
+        ExecuteProcess(
+            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record]],
+            output="screen",
+            name="cpr-recorder",
+            condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
+        ),
         node("dct0040-sim", "--link", link, "--params", params, "--chest-height", "-0.128"),
         # The link appears within a second; the nodes retry the port anyway.
         TimerAction(period=1.0, actions=[
@@ -47,5 +58,7 @@ def generate_launch_description():
         ]),
         TimerAction(period=3.0, actions=[
             node("cpr-trajectory", *ros_args, "-p", ["mode:=", mode], "-p", "auto_start:=true"),
+            # Safety supervisor (issue 7): trips the latched /cpr/estop on any limit.
+            node("cpr-supervisor", *ros_args),
         ]),
     ])

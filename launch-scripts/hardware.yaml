@@ -1,6 +1,15 @@
-# The real DCT0040 on /dev/ttyUSB0 (RS485 adapter). `cpr-launch launch-scripts/hardware.yaml`
+# The real DCT0040 on /dev/ttyUSB0 (RS485 adapter). `cpr-launch launch-scripts/hardware.yaml [--record DIR]`
 # Variables: ${launch_dir} (this file's folder), ${run_dir}.
+# ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
+  # The recorder (issue 6), only with `--record DIR`: started first, so the bag holds the
+  # whole run; not in stop_order, so it stops last (the orderly stop is recorded too).
+  - name: recorder
+    executable: cpr-recorder
+    enabled: "${record}"
+    args: [--ros-args, -p, "output:=${record}"]
+    ready: {log: " up", timeout: 15}
+    stop_timeout: 10
   - name: bridge
     executable: cpr-dct0040-bridge
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0"]
@@ -17,4 +26,10 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "mode:=idle"]
     ready: {log: " up", timeout: 15}
-stop_order: [trajectory, controller, ik, bridge]
+  # Safety supervisor (issue 7): liveness, limits, /diagnostics → latched /cpr/estop.
+  - name: supervisor
+    executable: cpr-supervisor
+    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
+    ready: {log: " up", timeout: 15}
+# The supervisor first, so that the orderly stop does not trip the e-stop.
+stop_order: [supervisor, trajectory, controller, ik, bridge]

@@ -1,7 +1,16 @@
 # The whole stack on the simulated DCT0040; `cpr-launch sim` runs this file.
 # Variables: ${run_dir} (a fresh directory of this run), ${params} (the parameter file),
 # ${trajectory_mode}, ${auto_start}, ${kp}, ${kd} (from --mode), ${mode}.
+# ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
+  # The recorder (issue 6), only with `--record DIR`: started first, so the bag holds the
+  # whole run; not in stop_order, so it stops last (the orderly stop is recorded too).
+  - name: recorder
+    executable: cpr-recorder
+    enabled: "${record}"
+    args: [--ros-args, -p, "output:=${record}"]
+    ready: {log: " up", timeout: 15}
+    stop_timeout: 10
   - name: dct0040-sim
     executable: dct0040-sim
     args: [--link, "${run_dir}/dct0040", --params, "${params}", --chest-height, "-0.128"]
@@ -22,5 +31,11 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${params}", -p, "mode:=${trajectory_mode}", -p, "auto_start:=${auto_start}"]
     ready: {log: " up", timeout: 15}
+  # Safety supervisor (issue 7): liveness, limits, /diagnostics → latched /cpr/estop.
+  - name: supervisor
+    executable: cpr-supervisor
+    args: [--ros-args, --params-file, "${params}"]
+    ready: {log: " up", timeout: 15}
 # Safe order: no new setpoints, then zero torque, then the link, then the robot.
-stop_order: [trajectory, controller, ik, bridge, dct0040-sim]
+# The supervisor first, so that the orderly stop does not trip the e-stop.
+stop_order: [supervisor, trajectory, controller, ik, bridge, dct0040-sim]

@@ -56,3 +56,20 @@
     rate_per_min: 102.0
     depth: 0.053
     ventilation_pause: 3.0
+
+/cpr/cpr_supervisor:
+  ros__parameters:
+    # The bridge's (3 cycles) and the drive's (5 ms) watchdogs zero the torque first; these
+    # are the node-gone backstop.
+    joint_states_timeout: 0.2       # s without a message → e-stop (bridge or link gone)
+    controller_state_timeout: 0.2   # controller gone
+    platform_position_timeout: 0.2  # IK gone
+    status_timeout: 1.0             # trajectory gone (status comes at 10 Hz)
+    max_force: 1000.0               # N, force estimate from the motor torques (Jᵀ); Tsitlik's chest: ~720 N at 60 mm
+    force_hold: 0.02
+    max_depth: 0.060                # guideline maximum below the start position (m)
+    depth_margin: 0.005
+    max_tracking_error: 0.005       # m, platform space
+    tracking_error_hold: 0.05
+    trip_on_diagnostics: true
+    diagnostic_error_hold: 3.0      # a node's ERROR (not the e-stop's) for 3 s trips

@@ -39,3 +39,25 @@
 /cpr/cpr_ik:
   ros__parameters:
     min_conditioning_index: 0.05
+
+/cpr/cpr_supervisor:
+  ros__parameters:
+    # Freshness: 0.2 s on hardware; 0.5 s here, for a loaded 2-core simulator host (gaps of
+    # 200 ms in the 1 kHz streams are seen there under load 7). The bridge's and the drive's
+    # own watchdogs zero the torque within 10-20 ms anyway; this is the node-gone backstop.
+    joint_states_timeout: 0.5       # s without a message → e-stop (bridge or link gone)
+    controller_state_timeout: 0.5   # controller gone
+    platform_position_timeout: 0.5  # IK gone
+    status_timeout: 2.0             # trajectory gone (status comes at 10 Hz)
+    max_force: 1000.0               # N, force estimate from the motor torques (Jᵀ)
+    force_hold: 0.05                # hardware 0.02; spikes of late cycles on a loaded host
+    max_depth: 0.060                # guideline maximum below the start position (m)
+    depth_margin: 0.005
+    # Hardware: 5 mm for 50 ms. On a loaded 2-core simulator host late cycles zero the torque
+    # for a moment (the screws lock) while the setpoint runs on: errors of 18 mm were seen
+    # there for over 0.1 s, peaks of 109 mm for less. Depth and force have their own limits.
+    max_tracking_error: 0.020       # m, platform space
+    tracking_error_hold: 0.5
+    trip_on_diagnostics: true
+    diagnostic_error_hold: 10.0     # a node's ERROR (not the e-stop's) for 10 s trips (hardware 3 s):
+                                    # a loaded host makes the bridge report stale commands often

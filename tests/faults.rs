@@ -1,1 +1,485 @@
-//! (being written)
+//! The fault matrix (issue 7, DESIGN.md §9) on the simulator: the whole stack (simulator,
+//! bridge, IK, controller, trajectory) in a private network namespace, compressing against
+//! the simulated chest as `cpr-launch sim --mode cpr` does, and one fault per row.
+//!
+//! **Safe state** (judged from the simulator's true plant state, independent of DDS): within
+//! the row's time bound T after the fault, the applied torque is zero on all three screws (or
+//! the drive is disabled), the platform is at rest (the lead screws are self-locking) no
+//! farther than the row's distance D from where it was when the fault hit, and it stays so
+//! for at least 1 s. The time to the safe state is the start of that stretch. Rows where the
+//! design holds position instead (a dead trajectory or IK: the controller holds the current
+//! position when setpoints stop, README) accept an active hold at rest in place of zero
+//! torque; they say so. Each row prints `FAULT-TIME <row> <ms> ms, moved <mm> mm` on stderr.
+//!
+//! | row | T | D | then |
+//! | --- | --- | --- | --- |
+//! | kill -9 controller, bridge | 100 ms | 15 mm | |
+//! | kill -9 trajectory, IK (held at rest; setpoints extrapolated for 50 ms first) | 2 s | 35 mm | |
+//! | kill -9 recorder | — | — | compressions continue, full strokes |
+//! | e-stop from a Cyclone DDS participant | 100 ms | 15 mm | STOPPED, latched |
+//! | serial cut, corrupted, stalled | 100 ms | 15 mm | no resumption after the fault |
+//! | serial replies delayed 50 ms | 200 ms | 15 mm | no resumption after the fault |
+//! | flood of NaN/inf/out-of-range setpoints and teleop targets (9000 in 3 s) | — | — | compressions continue, none deeper |
+//! | out-of-range joint setpoints to the controller | — | 0.2 mm | rejected, counted |
+//!
+//! "No resumption": once the loop has been lost for `loop_timeout` (0.5 s) the trajectory
+//! stops (STOPPED until `reset`) and publishes no setpoints; when the line comes back the
+//! controller holds the platform where it is (≤ 20 mm of re-engagement motion, never deeper
+//! than a stroke), and nothing moves until the operator resets and starts again.
+//!
+//! Timing on this machine: `params/sim.yaml` relaxes the stale limits to 10 cycles (10 ms) and
+//! the drive watchdog to 20 ms; the bounds leave margin for a loaded 2-core host.
+
+use cpr_integration_tests::{python_peer, ChildGuard, SafeStateBound, Stack};
+use std::time::{Duration, Instant};
+
+/// The contact gains `cpr-launch sim --mode cpr` gives the controller.
+const CONTACT_GAINS: &[&str] = &["-p", "kp:=10000.0", "-p", "kd:=200.0"];
+/// The simulated chest (as in launch-scripts/sim.yaml).
+const CHEST: &[&str] = &["--chest-height", "-0.128"];
+
+/// The stack compressing: auto start finds the chest, locks, starts; returns once two
+/// compressions are done.
+fn compressing(label: &str) -> Stack {
+    let mut stack = Stack::start(label, CHEST, &[("controller", CONTACT_GAINS)]);
+    stack.start_node(
+        "trajectory",
+        "cpr-trajectory",
+        &["-p", "mode:=continuous", "-p", "auto_start:=true"],
+    );
+    stack.wait_for_phase("ACTIVE", 2, Duration::from_secs(40));
+    stack
+}
+
+/// Zero torque within `ms`, ending within `mm` of the position at the fault, for 1 s.
+fn torque_free(ms: u64, mm: f64) -> SafeStateBound {
+    SafeStateBound {
+        within: Duration::from_millis(ms),
+        max_move_m: mm * 1e-3,
+        hold: Duration::from_secs(1),
+        torque_free: true,
+    }
+}
+
+/// SIGKILL of the node started under `label`; returns the time and the position then.
+fn kill(stack: &mut Stack, label: &str) -> (Instant, [f64; 3]) {
+    let at = stack.plant().position;
+    let t = Instant::now();
+    let child = stack
+        .process(label)
+        .and_then(|p| p.child.as_mut())
+        .unwrap_or_else(|| panic!("no process {label}"));
+    child.kill().expect("kill -9");
+    (t, at)
+}
+
+#[test]
+fn kill_controller_during_compressions() {
+    let mut stack = compressing("k-ctl");
+    let (t, at) = kill(&mut stack, "controller");
+    // The bridge: stale commands (10 cycles) → zero torque; the drive watchdog behind it.
+    stack.await_safe_state("kill-9 controller", t, at, torque_free(100, 15.0), true);
+}
+
+#[test]
+fn kill_bridge_during_compressions() {
+    let mut stack = compressing("k-brg");
+    let (t, at) = kill(&mut stack, "bridge");
+    // The drive watchdog (20 ms in sim.yaml) zeroes the torque.
+    stack.await_safe_state("kill-9 bridge", t, at, torque_free(100, 15.0), true);
+}
+
+#[test]
+fn kill_trajectory_during_compressions() {
+    let mut stack = compressing("k-trj");
+    let (t, at) = kill(&mut stack, "trajectory");
+    stack.await_safe_state(
+        "kill-9 trajectory",
+        t,
+        at,
+        SafeStateBound {
+            torque_free: false,
+            ..torque_free(2000, 35.0)
+        },
+        true,
+    );
+}
+
+#[test]
+fn kill_ik_during_compressions() {
+    let mut stack = compressing("k-ik");
+    let (t, at) = kill(&mut stack, "ik");
+    stack.await_safe_state(
+        "kill-9 ik",
+        t,
+        at,
+        SafeStateBound {
+            torque_free: false,
+            ..torque_free(2000, 35.0)
+        },
+        true,
+    );
+}
+
+#[test]
+fn kill_recorder_during_compressions_does_not_stop_them() {
+    // The recorder is not safety-relevant: compressions go on without it.
+    let mut stack = compressing("k-rec");
+    let bag = stack.run_dir.join("bag");
+    stack.start_node(
+        "recorder",
+        "cpr-recorder",
+        &["-p", &format!("output:={}", bag.display())],
+    );
+    let deadline = Instant::now() + Duration::from_secs(15);
+    while !bag.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "the recorder did not create its bag"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1000));
+    let before = stack.status().expect("status")["compressions_done"]
+        .as_u64()
+        .unwrap_or(0);
+    let (t, _) = kill(&mut stack, "recorder");
+    let (top, bottom) = stroke_range(&stack, Duration::from_millis(2000));
+    let status = stack.status().expect("status");
+    let done = status["compressions_done"].as_u64().unwrap_or(0);
+    eprintln!(
+        "FAULT-TIME kill-9 recorder - (compressions continue: {} in {:.1} s, strokes {:.2} mm)",
+        done - before,
+        t.elapsed().as_secs_f64(),
+        (top - bottom) * 1e3
+    );
+    assert_eq!(status["phase"], "ACTIVE", "{status}");
+    assert!(done >= before + 3, "{before} → {done}");
+    // Full strokes go on (their precision under load is tests/cpr_compressions.rs's subject).
+    assert!(
+        top - bottom > 0.050,
+        "strokes of {:.2} mm after the recorder died",
+        (top - bottom) * 1e3
+    );
+}
+
+/// Highest and deepest platform z (m) seen by polling the plant for `d`.
+fn stroke_range(stack: &Stack, d: Duration) -> (f64, f64) {
+    let start = Instant::now();
+    let (mut top, mut bottom) = (f64::NEG_INFINITY, f64::INFINITY);
+    while start.elapsed() < d {
+        let z = stack.plant().position[2];
+        top = top.max(z);
+        bottom = bottom.min(z);
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    (top, bottom)
+}
+
+#[test]
+fn estop_from_cyclone_dds_during_compressions() {
+    let mut stack = compressing("estop");
+    let mark = stack.run_dir.join("estop-written");
+    let mut peer = python_peer(&stack.ns, "cyclone_peer.py");
+    peer.args(["estop", "true", "--hold", "3", "--delay", "1.5", "--mark"])
+        .arg(&mark);
+    let _peer = ChildGuard::spawn("cyclone estop", peer);
+    // The fault is the write: the peer creates the mark just before it.
+    let deadline = Instant::now() + Duration::from_secs(15);
+    while !mark.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "the Cyclone DDS peer never published"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let t = Instant::now();
+    let at = stack.plant().position;
+    stack.await_safe_state("e-stop (Cyclone DDS)", t, at, torque_free(100, 15.0), true);
+    // Latched: the trajectory STOPPED with the e-stop reported, nothing moves.
+    stays_stopped(&mut stack, "e-stop (Cyclone DDS)", at, 15e-3);
+    assert_eq!(stack.status().expect("status")["estop"], true);
+}
+
+/// A fault on the serial line from the simulator's control socket; returns the time it was
+/// sent and the position as it took effect (sampled right after the simulator's answer).
+fn line_fault(stack: &Stack, command: &str) -> (Instant, [f64; 3]) {
+    let t = Instant::now();
+    let answer = stack.sim_command(command);
+    let at = stack.plant().position;
+    assert_eq!(
+        answer.as_ref().and_then(|a| a.as_str()),
+        None,
+        "{command}: {answer:?}"
+    );
+    (t, at)
+}
+
+/// After the fault has gone: compressions do not resume on their own. The trajectory has
+/// stopped (the control loop was lost, latched until `reset`), the platform ends at rest
+/// within `max_move_m` of `at_fault` (the controller re-engages holding where the screws
+/// stopped it; in deep contact the re-engagement moves it a few mm) and never deeper into
+/// the chest than a stroke (53 mm below a start ≤ 3.5 mm into the chest, + 1 mm).
+fn stays_stopped(stack: &mut Stack, row: &str, at_fault: [f64; 3], max_move_m: f64) {
+    let status = stack.status().expect("status");
+    let done = status["compressions_done"].as_u64().unwrap_or(0);
+    let start = Instant::now();
+    let mut worst: f64 = 0.0;
+    let mut deepest: f64 = 0.0;
+    while start.elapsed() < Duration::from_secs(1) {
+        let p = stack.plant();
+        worst = worst.max(p.distance(at_fault));
+        deepest = deepest.max(p.chest_depth);
+        std::thread::sleep(Duration::from_millis(3));
+    }
+    let end = stack.plant();
+    let later = stack.status().expect("status");
+    if status["phase"] != "STOPPED"
+        || later["compressions_done"].as_u64().unwrap_or(0) != done
+        || worst > max_move_m
+        || deepest > 0.0575
+        || end.speed() > 1e-3
+    {
+        panic!(
+            "{row}: after the fault the stack must stay stopped: {status} → {later}, \
+             moved up to {:.2} mm, chest depth up to {:.2} mm, now {end:?}\n{}",
+            worst * 1e3,
+            deepest * 1e3,
+            stack.stop_and_collect_logs()
+        );
+    }
+}
+
+/// One serial-line row: the fault (`command` on the simulator's control socket), the safe
+/// state within `ms`; at `end_after` from the fault it ends (on its own, or by `clear`); then
+/// no resumption.
+fn serial_row(
+    label: &str,
+    row: &str,
+    command: &str,
+    ms: u64,
+    clear: Option<&str>,
+    end_after: Duration,
+) {
+    let mut stack = compressing(label);
+    let (t, at) = line_fault(&stack, command);
+    stack.await_safe_state(row, t, at, torque_free(ms, 15.0), true);
+    // The fault lasts until `end_after` from its start (on its own, or cleared then).
+    while t.elapsed() < end_after {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if let Some(c) = clear {
+        stack.sim_command(c);
+    }
+    stays_stopped(&mut stack, row, at, 20e-3);
+}
+
+#[test]
+fn serial_link_cut_during_compressions() {
+    // The pty closes for 2 s: the drive hears nothing, its watchdog zeroes the torque.
+    serial_row(
+        "s-cut",
+        "serial cut",
+        "disconnect 2s",
+        100,
+        None,
+        Duration::from_millis(2500),
+    );
+}
+
+#[test]
+fn serial_line_corrupted_during_compressions() {
+    // Half the bytes in each direction get a bit flipped: no frame passes the CRC.
+    serial_row(
+        "s-bad",
+        "serial corrupted",
+        "fault corrupt=0.5,rx-corrupt=0.5",
+        100,
+        Some("fault clear"),
+        Duration::from_millis(1500),
+    );
+}
+
+#[test]
+fn serial_line_delayed_during_compressions() {
+    // Every reply 50 ms late (50 times the control period).
+    serial_row(
+        "s-lat",
+        "serial delayed 50 ms",
+        "fault latency=50ms",
+        200,
+        Some("fault clear"),
+        Duration::from_millis(1500),
+    );
+}
+
+#[test]
+fn serial_line_stalled_during_compressions() {
+    // The drive ignores the line for 2 s.
+    serial_row(
+        "s-stall",
+        "serial stalled",
+        "fault stall-for=2s",
+        100,
+        None,
+        Duration::from_millis(2500),
+    );
+}
+
+/// The deepest chest compression (m) seen by polling the plant for `d`.
+fn deepest_for(stack: &Stack, d: Duration) -> f64 {
+    let start = Instant::now();
+    let mut deepest: f64 = 0.0;
+    while start.elapsed() < d {
+        deepest = deepest.max(stack.plant().chest_depth);
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    deepest
+}
+
+/// A value of a /diagnostics status whose name starts with `component`.
+fn diagnostic_value(stack: &Stack, component: &str, key: &str) -> Option<String> {
+    let arrays = stack.echo(
+        "/diagnostics",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        30,
+        4.0,
+    );
+    arrays
+        .iter()
+        .rev()
+        .flat_map(|d| d["msg"]["status"].as_array().cloned().unwrap_or_default())
+        .find(|s| s["name"].as_str().is_some_and(|n| n.starts_with(component)))
+        .and_then(|s| {
+            s["values"]
+                .as_array()?
+                .iter()
+                .find(|kv| kv["key"] == key)
+                .and_then(|kv| kv["value"].as_str().map(str::to_string))
+        })
+}
+
+#[test]
+fn a_flood_of_bad_setpoints_and_teleop_targets_leaves_compressions_undisturbed() {
+    let mut stack = compressing("flood");
+    // Reference: the deepest point of the strokes before the flood (one stroke is 0.59 s).
+    let normal = deepest_for(&stack, Duration::from_millis(1300));
+    let before = stack.status().expect("status")["compressions_done"]
+        .as_u64()
+        .unwrap_or(0);
+    // 9000 bad messages in 3 s (3000/s, three times the rate of the loop's own streams): NaN,
+    // infinite and out-of-range task setpoints, joint setpoints and teleop targets.
+    let count = 9000;
+    let mark = stack.run_dir.join("flood-started");
+    let mut peer = python_peer(&stack.ns, "cyclone_peer.py");
+    peer.args([
+        "flood",
+        "--count",
+        &count.to_string(),
+        "--rate",
+        "3000",
+        "--mark",
+    ])
+    .arg(&mark);
+    let mut peer = ChildGuard::spawn("cyclone flood", peer);
+    let deadline = Instant::now() + Duration::from_secs(15);
+    while !mark.exists() {
+        assert!(Instant::now() < deadline, "the flood never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let started = Instant::now();
+    let mut deepest: f64 = 0.0;
+    while peer
+        .child
+        .as_mut()
+        .is_some_and(|c| matches!(c.try_wait(), Ok(None)))
+    {
+        deepest = deepest.max(stack.plant().chest_depth);
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "the flood did not end within 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let flood_s = started.elapsed().as_secs_f64();
+    let out = peer
+        .wait_with_timeout(Duration::from_secs(5))
+        .expect("the flood peer ends");
+    let report: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap_or_default();
+    eprintln!(
+        "FLOOD {report}: deepest {:.2} mm during it, {:.2} mm before",
+        deepest * 1e3,
+        normal * 1e3
+    );
+    let sent = &report["sent"];
+    assert_eq!(
+        ["task_setpoint", "joint_setpoint", "teleop_target"]
+            .iter()
+            .map(|k| sent[*k].as_u64().unwrap_or(0))
+            .sum::<u64>(),
+        count,
+        "{report}"
+    );
+    // Not one stroke deeper than before the flood (over-compression is what hurts).
+    assert!(
+        deepest <= normal + 1e-3,
+        "{:.2} mm deep during the flood, {:.2} mm before",
+        deepest * 1e3,
+        normal * 1e3
+    );
+    // Compressions went on at the set rate (102 /min: one every 0.59 s).
+    let status = stack.status().expect("status");
+    let done = status["compressions_done"].as_u64().unwrap_or(0);
+    if status["phase"] != "ACTIVE" || ((done - before) as f64) < (flood_s - 0.5) / 0.59 - 1.0 {
+        panic!(
+            "compressions disturbed: {before} → {done} in {flood_s:.1} s: {status}\n{}",
+            stack.stop_and_collect_logs()
+        );
+    }
+    // Every bad task setpoint was rejected by the IK node and counted.
+    let rejected: u64 = diagnostic_value(&stack, "cpr_ik", "rejected")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    assert!(rejected >= count / 3, "IK rejected {rejected}");
+}
+
+#[test]
+fn out_of_range_joint_setpoints_are_rejected_by_the_controller() {
+    // No trajectory: the controller holds the platform where it is; an outside publisher
+    // sends joint setpoints beyond the prismatic limit (±50 mm is ±104.7 rad).
+    let stack = Stack::start("jsp", &[], &[]);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while stack.plant().torque_free() {
+        assert!(Instant::now() < deadline, "the loop never closed");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let before = stack.plant().position;
+    let json = r#"{"header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""},"name":["screw_1","screw_2","screw_3"],"position":[200.0,200.0,200.0],"velocity":[0.0,0.0,0.0],"acceleration":[0.0,0.0,0.0]}"#;
+    let _ = stack.probe(
+        &[
+            "pub",
+            "joint_setpoint",
+            "cpr_msgs/msg/JointSetpoint",
+            json,
+            "--rate",
+            "200",
+            "--count",
+            "200",
+        ],
+        Duration::from_secs(5),
+    );
+    let after = stack.plant();
+    assert!(
+        after.distance(before) < 2e-4,
+        "moved {:.2} mm toward the out-of-range setpoint",
+        after.distance(before) * 1e3
+    );
+    let rejected: u64 = diagnostic_value(&stack, "cpr_controller", "rejected_setpoints")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    assert!(
+        rejected >= 150,
+        "the controller counted {rejected} rejections"
+    );
+}

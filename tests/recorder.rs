@@ -1,1 +1,649 @@
-//! (being written)
+//! The recorder (issue 6) against the running stack, each test in its own network namespace:
+//! a bag of the stack read back with rosbag2-mcap and decoded with cpr-msgs (and by the
+//! Python `mcap` reader), kill -9 and recovery, a full disk, replay with `cpr-bag play`, and
+//! `cpr-launch sim --record DIR`.
+
+use cpr_integration_tests::{binary, repo_root, ChildGuard, NetNs, Stack};
+use cpr_msgs::sensor_msgs::JointState;
+use cpr_msgs::{CprStatus, RosMessage};
+use rosbag2_mcap::{BagMessage, BagReader};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+const JOINT_STATES: &str = "/cpr/joint_states";
+
+/// A scratch directory under /tmp, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(label: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("cpr-rec-{label}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// The recorder in `ns` writing to `bag`, with extra `-p` arguments.
+fn recorder(ns: &NetNs, bag: &Path, extra: &[&str]) -> ChildGuard {
+    let mut c = ns.command(binary("cpr-recorder"));
+    c.args(["--ros-args", "-p", &format!("output:={}", bag.display())])
+        .args(extra);
+    ChildGuard::spawn("cpr-recorder", c)
+}
+
+/// The trajectory node of the stack (compressions on the simulated chest), so /cpr/status
+/// and the setpoint streams run too.
+fn trajectory(stack: &Stack) -> ChildGuard {
+    let params = repo_root().join("params/sim.yaml");
+    let mut c = stack.ns.command(binary("cpr-trajectory"));
+    c.args(["--ros-args", "--params-file"]).arg(&params).args([
+        "-p",
+        "mode:=continuous",
+        "-p",
+        "auto_start:=true",
+    ]);
+    ChildGuard::spawn("trajectory", c)
+}
+
+/// Waits until the bag's first file exists (the recorder is up a moment later).
+fn wait_for_bag(bag: &Path, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let has_file = std::fs::read_dir(bag)
+            .map(|d| {
+                d.filter_map(Result::ok)
+                    .any(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+            })
+            .unwrap_or(false);
+        if has_file {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no .mcap file in {} after {timeout:?}",
+            bag.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Ends the recorder with SIGINT and returns (exit code, stderr).
+fn stop(recorder: ChildGuard) -> (i32, String) {
+    recorder.signal(2);
+    let out = recorder
+        .wait_with_timeout(Duration::from_secs(15))
+        .expect("the recorder ends within 15 s of SIGINT");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `/cpr/joint_states 5077 (lost 7, dropped 0)` of the recorder's final line.
+fn final_counts(stderr: &str, topic: &str) -> (u64, u64, u64) {
+    let line = stderr
+        .lines()
+        .rev()
+        .find(|l| l.contains("messages received on"))
+        .unwrap_or_else(|| panic!("no final summary line in:\n{stderr}"));
+    let at = line
+        .find(&format!("{topic} "))
+        .unwrap_or_else(|| panic!("{topic} not in the summary: {line}"));
+    let rest = &line[at + topic.len() + 1..];
+    let numbers: Vec<u64> = rest
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|s| !s.is_empty())
+        .take(3)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    (numbers[0], numbers[1], numbers[2])
+}
+
+/// Every message of a bag, grouped by topic.
+fn read_bag(bag: &Path) -> (BagReader, BTreeMap<String, Vec<BagMessage>>) {
+    let mut reader = BagReader::open(bag).unwrap_or_else(|e| panic!("open {}: {e}", bag.display()));
+    let mut topics: BTreeMap<String, Vec<BagMessage>> = BTreeMap::new();
+    for m in reader.by_ref() {
+        topics.entry(m.topic.name.clone()).or_default().push(m);
+    }
+    (reader, topics)
+}
+
+/// The recorder's statuses on /diagnostics seen within `timeout`.
+fn recorder_diagnostics(stack_ns: &Stack, count: usize, timeout: f64) -> Vec<serde_json::Value> {
+    stack_ns
+        .echo(
+            "/diagnostics",
+            "diagnostic_msgs/msg/DiagnosticArray",
+            count,
+            timeout,
+        )
+        .into_iter()
+        .flat_map(|m| m["msg"]["status"].as_array().cloned().unwrap_or_default())
+        .filter(|s| s["name"].as_str() == Some("cpr_recorder: recording"))
+        .collect()
+}
+
+fn diagnostic_value(status: &serde_json::Value, key: &str) -> Option<String> {
+    status["values"]
+        .as_array()?
+        .iter()
+        .find(|kv| kv["key"].as_str() == Some(key))
+        .and_then(|kv| kv["value"].as_str().map(String::from))
+}
+
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or_default();
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f64 = fields
+        .get(11..13)
+        .map(|f| f.iter().filter_map(|v| v.parse::<f64>().ok()).sum())
+        .unwrap_or(0.0);
+    ticks / 100.0
+}
+
+/// `cpr-probe pub` in the stack's namespace.
+fn probe_pub(
+    stack: &Stack,
+    topic: &str,
+    kind: &str,
+    json: &str,
+    rate: f64,
+    count: u32,
+) -> ChildGuard {
+    let mut c = stack.ns.command(binary("cpr-probe"));
+    c.args([
+        "pub",
+        topic,
+        kind,
+        json,
+        "--rate",
+        &rate.to_string(),
+        "--count",
+        &count.to_string(),
+    ]);
+    ChildGuard::spawn("cpr-probe pub", c)
+}
+
+#[test]
+fn records_the_running_stack_into_a_readable_bag() {
+    let scratch = Scratch::new("stack");
+    let bag = scratch.0.join("bag");
+    let mut stack = Stack::start("rec-stack", &["--chest-height", "-0.128"], &[]);
+    stack.processes.push(trajectory(&stack));
+    // A latched e-stop value published before the recorder starts (and not again for 10 s).
+    let estop = probe_pub(
+        &stack,
+        "/cpr/estop",
+        "std_msgs/msg/Bool",
+        r#"{"data":false}"#,
+        0.1,
+        2,
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    let rec = recorder(&stack.ns, &bag, &[]);
+    wait_for_bag(&bag, Duration::from_secs(10));
+    let recorder_start_ns = now_ns();
+    // Topics that appear while recording: one that matches `/cpr/**`, one that does not.
+    let extra = probe_pub(
+        &stack,
+        "/cpr/extra/flag",
+        "std_msgs/msg/Bool",
+        r#"{"data":true}"#,
+        20.0,
+        60,
+    );
+    let other = probe_pub(
+        &stack,
+        "/other/flag",
+        "std_msgs/msg/Bool",
+        r#"{"data":true}"#,
+        20.0,
+        60,
+    );
+    let cpu_start = (Instant::now(), cpu_seconds(rec.pid()));
+    // While recording: the recorder reports itself on /diagnostics.
+    let statuses = recorder_diagnostics(&stack, 60, 4.0);
+    let cpu = (cpu_seconds(rec.pid()) - cpu_start.1) / cpu_start.0.elapsed().as_secs_f64();
+    assert!(!statuses.is_empty(), "no recorder status on /diagnostics");
+    for s in &statuses {
+        assert!(s["level"].as_u64().unwrap_or(9) <= 1, "recorder status {s}");
+        assert!(diagnostic_value(s, "output").is_some_and(|o| o.ends_with("bag")));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    let (code, stderr) = stop(rec);
+    assert_eq!(code, 0, "recorder exit code; stderr:\n{stderr}");
+    let (received, lost, dropped) = final_counts(&stderr, JOINT_STATES);
+    drop((estop, extra, other));
+
+    let (reader, topics) = read_bag(&bag);
+    assert!(reader.damage().is_none(), "{:?}", reader.damage());
+    let info: BTreeMap<_, _> = reader
+        .topics()
+        .into_iter()
+        .map(|t| (t.name.clone(), t))
+        .collect();
+    let js_info = &info[JOINT_STATES];
+    assert_eq!(js_info.type_name, "sensor_msgs/msg/JointState");
+    assert_eq!(js_info.definition, JointState::definition());
+    assert_eq!(info["/cpr/status"].type_name, CprStatus::ROS_NAME);
+    assert_eq!(info["/cpr/status"].definition, CprStatus::definition());
+    for name in [
+        "/cpr/effort_command",
+        "/cpr/controller_state",
+        "/diagnostics",
+        "/rosout",
+    ] {
+        assert!(
+            topics.get(name).is_some_and(|m| !m.is_empty()),
+            "{name} not recorded"
+        );
+    }
+
+    // Latched: the e-stop value published before the recorder started is in the bag.
+    let estops = topics.get("/cpr/estop").expect("/cpr/estop recorded");
+    assert!(
+        estops[0].publish_time_ns + 500_000_000 < recorder_start_ns,
+        "the first /cpr/estop was published {:.2} s before the recorder was up",
+        (recorder_start_ns as f64 - estops[0].publish_time_ns as f64) * 1e-9
+    );
+    let flag: cpr_msgs::std_msgs::Bool = cpr_msgs::cdr::from_payload(&estops[0].data).unwrap();
+    assert!(!flag.data);
+    // Discovered while running: recorded if it matches `include`.
+    let extras = topics
+        .get("/cpr/extra/flag")
+        .expect("/cpr/extra/flag picked up");
+    assert!(extras.len() >= 20, "{} of 60 /cpr/extra/flag", extras.len());
+    assert_eq!(info["/cpr/extra/flag"].type_name, "std_msgs/msg/Bool");
+    assert!(
+        !topics.contains_key("/other/flag"),
+        "/other/flag is not included"
+    );
+
+    let js = &topics[JOINT_STATES];
+    assert_eq!(
+        js.len() as u64,
+        received,
+        "bag holds what the recorder counted"
+    );
+    let mut span_first = u32::MAX;
+    let mut span_last = 0;
+    for pair in js.windows(2) {
+        assert!(
+            pair[1].log_time_ns >= pair[0].log_time_ns,
+            "log times go back"
+        );
+    }
+    for m in js {
+        let state: JointState = cpr_msgs::cdr::from_payload(&m.data).expect("JointState decodes");
+        assert_eq!(state.name, ["screw_1", "screw_2", "screw_3"]);
+        assert!(state
+            .position
+            .iter()
+            .chain(&state.effort)
+            .all(|v| v.is_finite()));
+        // Publish time is the bridge's DDS source time: before reception, by < 0.5 s.
+        assert!(m.publish_time_ns <= m.log_time_ns + 1_000_000);
+        assert!(m.log_time_ns - m.publish_time_ns.min(m.log_time_ns) < 500_000_000);
+        span_first = span_first.min(m.sequence);
+        span_last = span_last.max(m.sequence);
+    }
+    for (name, messages) in &topics {
+        assert!(
+            messages
+                .windows(2)
+                .all(|p| p[1].log_time_ns >= p[0].log_time_ns),
+            "{name}: log times are not monotonic"
+        );
+    }
+    let seconds = (js.last().unwrap().log_time_ns - js[0].log_time_ns) as f64 * 1e-9;
+    let rate = js.len() as f64 / seconds;
+    // The gap count is the sequence numbers' own: recorded + lost = every sample sent.
+    let sent = u64::from(span_last - span_first) + 1;
+    assert_eq!(
+        received + lost,
+        sent,
+        "lost samples counted from the sequence numbers"
+    );
+    assert_eq!(dropped, 0, "the writer queue never overflowed");
+    eprintln!(
+        "recorded {JOINT_STATES}: {} messages in {seconds:.2} s = {rate:.0} /s, lost {lost} of {sent} \
+         ({:.2} %) in transport, dropped 0; total {} messages on {} topics; recorder CPU {:.0} %",
+        js.len(),
+        100.0 * lost as f64 / sent as f64,
+        topics.values().map(Vec::len).sum::<usize>(),
+        topics.len(),
+        cpu * 100.0
+    );
+    // The bridge's 1 kHz, less the cycles a loaded machine misses (README: up to ≈ 7 %, and
+    // far more while parallel builds run in a debug build).
+    assert!(
+        rate > 300.0 && rate < 1050.0,
+        "joint states at {rate:.0} /s, want ~1 kHz"
+    );
+    // Losses belong to the publishers (keep-last-1 writers whose sending thread falls behind
+    // on a loaded machine: every subscriber misses the same samples), not to the recorder.
+    assert!(
+        (lost as f64) < 0.1 * sent as f64,
+        "{lost} of {sent} joint states lost"
+    );
+
+    // The IK publishes one platform position per joint state it receives: the recorder,
+    // another subscriber of the same stream, got at least as many (less the few sent
+    // around the start and end of recording).
+    let ik = topics["/cpr/platform_position"].len();
+    assert!(
+        js.len() + 20 >= ik,
+        "recorder got {} joint states, the IK {ik}",
+        js.len()
+    );
+
+    // A decoder the project did not write reads the bag too.
+    let script = repo_root().join("tests/support/mcap_interop.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg("read")
+        .arg(&bag)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{} read {}: {}{}",
+        script.display(),
+        bag.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains(JOINT_STATES));
+}
+
+#[test]
+fn a_killed_recorder_loses_at_most_the_last_second() {
+    let scratch = Scratch::new("kill");
+    let bag = scratch.0.join("bag");
+    let stack = Stack::start("rec-kill", &[], &[]);
+    std::thread::sleep(Duration::from_secs(1));
+    let rec = recorder(&stack.ns, &bag, &[]);
+    wait_for_bag(&bag, Duration::from_secs(10));
+    std::thread::sleep(Duration::from_secs(4));
+    rec.signal(9);
+    let killed_ns = now_ns();
+    let out = rec
+        .wait_with_timeout(Duration::from_secs(5))
+        .expect("killed");
+    assert!(!out.status.success());
+
+    let report = rosbag2_mcap::recover(&bag).unwrap_or_else(|e| panic!("recover: {e}"));
+    eprintln!("recover: {report:?}");
+    let (reader, topics) = read_bag(&bag);
+    assert!(
+        reader.damage().is_none(),
+        "after recovery: {:?}",
+        reader.damage()
+    );
+    let js = topics.get(JOINT_STATES).expect("joint states survived");
+    for m in js {
+        let _: JointState = cpr_msgs::cdr::from_payload(&m.data).expect("decodes");
+    }
+    let last = js.last().unwrap().log_time_ns;
+    let lost_s = killed_ns.saturating_sub(last) as f64 * 1e-9;
+    eprintln!(
+        "kill -9 after ~4 s: {} joint states kept, the last {lost_s:.2} s lost",
+        js.len()
+    );
+    assert!(
+        lost_s < 1.6,
+        "lost the last {lost_s:.2} s (flush every 1 s)"
+    );
+    assert!(js.len() > 1500, "only {} joint states kept", js.len());
+}
+
+#[test]
+fn a_full_disk_is_a_fault_not_a_stop() {
+    let scratch = Scratch::new("full");
+    // Start-up: an output directory that cannot be created is refused in one line, exit 2.
+    let ns = NetNs::new("rec-bad");
+    let out = recorder(&ns, Path::new("/proc/cpr_bag"), &[])
+        .wait_with_timeout(Duration::from_secs(10))
+        .expect("exits");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("/proc/cpr_bag"), "{stderr}");
+    let out = recorder(&ns, &scratch.0.join("x"), &["-p", "include:=[cpr]"])
+        .wait_with_timeout(Duration::from_secs(10))
+        .expect("exits");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("include"));
+    drop(ns);
+
+    // Run time: a 160 KiB tmpfs in a private mount namespace fills within seconds.
+    let stack = Stack::start("rec-full", &[], &[]);
+    let mount = scratch.0.join("mnt");
+    std::fs::create_dir_all(&mount).unwrap();
+    let mut c = stack.ns.command("unshare");
+    c.args(["-m", "sh", "-c"]).arg(format!(
+        "mount -t tmpfs -o size=160k cpr-rec-full {m} && exec {rec} --ros-args -p output:={m}/bag",
+        m = mount.display(),
+        rec = binary("cpr-recorder").display()
+    ));
+    let mut rec = ChildGuard::spawn("cpr-recorder", c);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let error = loop {
+        let statuses = recorder_diagnostics(&stack, 40, 2.0);
+        if let Some(s) = statuses.iter().find(|s| s["level"].as_u64() == Some(2)) {
+            break s.clone();
+        }
+        assert!(Instant::now() < deadline, "no ERROR from the recorder");
+    };
+    let message = error["message"].as_str().unwrap_or_default().to_string();
+    assert!(message.contains("bag writing failed"), "{message}");
+    assert!(
+        message.to_lowercase().contains("space"),
+        "names the cause: {message}"
+    );
+    // The recorder is alive, the stack keeps publishing.
+    let child = rec.child.as_mut().unwrap();
+    assert!(child.try_wait().unwrap().is_none(), "recorder died");
+    let states = stack.echo(JOINT_STATES, "sensor_msgs/msg/JointState", 200, 3.0);
+    assert_eq!(states.len(), 200, "the stack stopped publishing");
+    let (code, stderr) = stop(rec);
+    assert_eq!(code, 1, "an incomplete bag is exit 1: {stderr}");
+    assert!(
+        stderr.contains("[ERROR]") && stderr.contains("bag writing stopped"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn play_republishes_at_the_recorded_timing() {
+    let scratch = Scratch::new("play");
+    let bag = scratch.0.join("bag");
+    {
+        let stack = Stack::start("rec-play", &[], &[]);
+        std::thread::sleep(Duration::from_secs(1));
+        let rec = recorder(
+            &stack.ns,
+            &bag,
+            &[
+                "-p",
+                "include:=[/cpr/joint_states, /cpr/effort_command]",
+                "-p",
+                "split_max_duration_s:=1.0",
+            ],
+        );
+        wait_for_bag(&bag, Duration::from_secs(10));
+        std::thread::sleep(Duration::from_secs(3));
+        assert_eq!(stop(rec).0, 0);
+    }
+    // Split every second of log time: a 3 s recording is several files, read as one bag.
+    let files = std::fs::read_dir(&bag)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        .count();
+    assert!(files >= 3, "{files} .mcap files for 3 s split at 1 s");
+    let (_, topics) = read_bag(&bag);
+    assert_eq!(
+        topics.keys().collect::<Vec<_>>(),
+        ["/cpr/effort_command", JOINT_STATES]
+    );
+    let recorded = &topics[JOINT_STATES];
+    let by_stamp: BTreeMap<(i32, u32), (u64, JointState)> = recorded
+        .iter()
+        .map(|m| {
+            let s: JointState = cpr_msgs::cdr::from_payload(&m.data).unwrap();
+            (
+                (s.header.stamp.sec, s.header.stamp.nanosec),
+                (m.log_time_ns, s),
+            )
+        })
+        .collect();
+    let total: usize = topics.values().map(Vec::len).sum();
+    let span_s = (recorded.last().unwrap().log_time_ns - recorded[0].log_time_ns) as f64 * 1e-9;
+
+    // Replay at twice the speed into a fresh namespace, where a probe listens.
+    let ns = NetNs::new("rec-play2");
+    let mut probe = ns.command(binary("cpr-probe"));
+    probe.args([
+        "echo",
+        JOINT_STATES,
+        "sensor_msgs/msg/JointState",
+        "--count",
+        "300",
+        "--timeout",
+        "12",
+    ]);
+    let probe = ChildGuard::spawn("cpr-probe", probe);
+    let mut play = ns.command(binary("cpr-bag"));
+    play.arg("play")
+        .arg(&bag)
+        .args(["--rate", "2", "--delay", "2"]);
+    let play = ChildGuard::spawn("cpr-bag-play", play);
+    let played = play
+        .wait_with_timeout(Duration::from_secs(20))
+        .expect("cpr-bag play ends");
+    assert!(
+        played.status.success(),
+        "{}",
+        String::from_utf8_lossy(&played.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&played.stdout).trim()).expect("JSON report");
+    let echoed = probe
+        .wait_with_timeout(Duration::from_secs(15))
+        .expect("probe ends");
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&echoed.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+
+    assert_eq!(report["published"].as_u64(), Some(total as u64), "{report}");
+    assert_eq!(
+        report["topics"][JOINT_STATES].as_u64(),
+        Some(recorded.len() as u64)
+    );
+    let elapsed = report["elapsed_s"].as_f64().unwrap();
+    assert!(
+        (elapsed - span_s / 2.0).abs() < 0.1 * span_s / 2.0 + 0.05,
+        "replayed {span_s:.2} s of bag in {elapsed:.2} s at rate 2"
+    );
+    assert!(
+        lines.len() >= 250,
+        "probe heard {} joint states",
+        lines.len()
+    );
+    // Same values as recorded, spaced at half the recorded intervals.
+    let mut matched = Vec::new();
+    for line in &lines {
+        let m: JointState = serde_json::from_value(line["msg"].clone()).unwrap();
+        let key = (m.header.stamp.sec, m.header.stamp.nanosec);
+        let (log_ns, original) = by_stamp.get(&key).expect("an echoed message was recorded");
+        // JSON carries the doubles, not always to the last bit.
+        assert_eq!(m.header, original.header);
+        assert_eq!(m.name, original.name);
+        for (a, b) in [
+            (&m.position, &original.position),
+            (&m.velocity, &original.velocity),
+            (&m.effort, &original.effort),
+        ] {
+            assert_eq!(a.len(), b.len());
+            assert!(
+                a.iter()
+                    .zip(b)
+                    .all(|(x, y)| (x - y).abs() <= 1e-12 * y.abs().max(1e-300)),
+                "{a:?} vs {b:?}"
+            );
+        }
+        matched.push((line["t"].as_f64().unwrap(), *log_ns as f64 * 1e-9));
+    }
+    let (first, last) = (matched[0], matched[matched.len() - 1]);
+    let heard = last.0 - first.0;
+    let recorded_span = last.1 - first.1;
+    eprintln!(
+        "play at rate 2: {} messages in {elapsed:.3} s (bag {span_s:.3} s); probe heard {} joint \
+         states over {heard:.3} s for {recorded_span:.3} s recorded",
+        report["published"],
+        lines.len()
+    );
+    assert!(
+        (heard - recorded_span / 2.0).abs() < 0.1 * recorded_span / 2.0 + 0.03,
+        "heard {heard:.3} s for {recorded_span:.3} s recorded at rate 2"
+    );
+}
+
+#[test]
+fn launch_sim_with_record_writes_a_bag() {
+    let scratch = Scratch::new("launch");
+    let bag = scratch.0.join("bag");
+    let ns = NetNs::new("rec-launch");
+    let mut c = ns.command(binary("cpr-launch"));
+    c.args(["sim", "--mode", "cpr", "--duration", "8", "--record"])
+        .arg(&bag);
+    let out = ChildGuard::spawn("cpr-launch", c)
+        .wait_with_timeout(Duration::from_secs(45))
+        .expect("cpr-launch ends");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "cpr-launch: {stdout}\n{stderr}");
+    let (reader, topics) = read_bag(&bag);
+    assert!(reader.damage().is_none());
+    assert!(bag.join("metadata.yaml").exists(), "the bag was finished");
+    let status = topics.get("/cpr/status").expect("/cpr/status recorded");
+    let last: CprStatus = cpr_msgs::cdr::from_payload(&status.last().unwrap().data).unwrap();
+    let js = topics.get(JOINT_STATES).expect("joint states recorded");
+    let js_rate =
+        js.len() as f64 / ((js.last().unwrap().log_time_ns - js[0].log_time_ns) as f64 * 1e-9);
+    eprintln!(
+        "cpr-launch --record: {} joint states ({js_rate:.0} /s), {} statuses (last: phase {}, {} compressions)",
+        js.len(),
+        status.len(),
+        last.phase,
+        last.compressions_done
+    );
+    assert!(js_rate > 300.0, "joint states recorded at {js_rate:.0} /s");
+    assert!(
+        status.len() > 40,
+        "{} statuses in 8 s at 10 Hz",
+        status.len()
+    );
+    // The recorder started first and stopped last: the stack's shutdown is in the bag.
+    assert!(stdout.contains("recorder") || stderr.contains("recorder"));
+}

@@ -1,1 +1,365 @@
-//! (being written)
+//! `cpr-supervisor` on the whole simulated stack (simulator with Tsitlik's chest, bridge, IK,
+//! controller at the contact gains, trajectory compressing on its own as `cpr-launch sim
+//! --mode cpr` does): it trips the latched /cpr/estop when the controller is killed, when
+//! the tracking error exceeds its limit and when the depth exceeds the maximum; its reset
+//! is refused while the cause persists and accepted once it is gone; /diagnostics_agg has a
+//! level per node. The scenarios run one at a time (one stack each).
+
+use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
+use serde_json::Value;
+use std::sync::Mutex;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+fn now_s() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// The stack with the trajectory compressing (auto start on the chest at z = −128 mm) and
+/// the supervisor, both with params/sim.yaml plus `supervisor_args`.
+fn compressing_stack(label: &str, supervisor_args: &[&str]) -> Stack {
+    let mut stack = Stack::start(
+        label,
+        &["--chest-height", "-0.128"],
+        &[("controller", &["-p", "kp:=10000.0", "-p", "kd:=200.0"])],
+    );
+    let params = repo_root().join("params/sim.yaml").display().to_string();
+    let mut trajectory = stack.ns.command(binary("cpr-trajectory"));
+    trajectory.args([
+        "--ros-args",
+        "--params-file",
+        &params,
+        "-p",
+        "mode:=continuous",
+        "-p",
+        "auto_start:=true",
+    ]);
+    stack
+        .processes
+        .push(ChildGuard::spawn("trajectory", trajectory));
+    let mut supervisor = stack.ns.command(binary("cpr-supervisor"));
+    supervisor
+        .args(["--ros-args", "--params-file", &params])
+        .args(supervisor_args);
+    stack
+        .processes
+        .push(ChildGuard::spawn("supervisor", supervisor));
+    // Wait for compressions: the status says ACTIVE and the platform is below the chest.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let status = stack.echo("status", "cpr_msgs/msg/CprStatus", 1, 5.0);
+        if status.first().is_some_and(|s| {
+            s["msg"]["phase"] == "ACTIVE" && s["msg"]["compressions_done"].as_u64() >= Some(1)
+        }) {
+            return stack;
+        }
+        if Instant::now() > deadline {
+            let log = stop_and_log(&mut stack, "supervisor");
+            panic!("compressions did not start: {status:?}\nsupervisor: {log}");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// The newest message of `topic` within a window of `window_s` (a late subscriber of a
+/// reliable transient-local topic may first get older samples the writer still holds).
+fn latest(stack: &Stack, topic: &str, kind: &str, window_s: f64) -> Value {
+    let all = stack.probe(
+        &[
+            "echo",
+            topic,
+            kind,
+            "--count",
+            "100000",
+            "--timeout",
+            &window_s.to_string(),
+        ],
+        Duration::from_secs_f64(window_s),
+    );
+    all.last()
+        .cloned()
+        .unwrap_or_else(|| panic!("nothing on {topic} in {window_s} s"))
+}
+
+/// Stops a process of the stack (SIGINT) and returns its stderr.
+fn stop_and_log(stack: &mut Stack, label: &str) -> String {
+    let Some(i) = stack.processes.iter().position(|p| p.label == label) else {
+        return String::new();
+    };
+    let process = stack.processes.remove(i);
+    process.signal(2);
+    process
+        .wait_with_timeout(Duration::from_secs(5))
+        .map(|o| String::from_utf8_lossy(&o.stderr).to_string())
+        .unwrap_or_default()
+}
+
+/// Waits until the newest /cpr/estop is `value`; true when it is.
+fn wait_estop(stack: &Stack, value: bool, timeout_s: f64) -> bool {
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+    while Instant::now() < deadline {
+        let m = stack.probe(
+            &[
+                "echo",
+                "estop",
+                "std_msgs/msg/Bool",
+                "--count",
+                "100",
+                "--timeout",
+                "1.0",
+            ],
+            Duration::from_secs(1),
+        );
+        if m.last().is_some_and(|m| m["msg"]["data"] == value) {
+            return true;
+        }
+    }
+    false
+}
+
+fn call(stack: &Stack, service: &str) -> Value {
+    stack
+        .probe(
+            &["call", service, "std_srvs/srv/Trigger", "--timeout", "10"],
+            Duration::from_secs(10),
+        )
+        .into_iter()
+        .next()
+        .unwrap_or_else(|| panic!("no reply from {service}"))
+}
+
+fn param_set(stack: &Stack, name: &str, value: &str) {
+    let r = stack.probe(
+        &["param-set", "/cpr/cpr_supervisor", name, value],
+        Duration::from_secs(10),
+    );
+    assert_eq!(
+        r.first().map(|r| r["results"][0]["successful"].clone()),
+        Some(Value::Bool(true)),
+        "param-set {name}: {r:?}"
+    );
+}
+
+/// The newest /diagnostics_agg.
+fn aggregate(stack: &Stack) -> Value {
+    let a = stack.echo(
+        "/diagnostics_agg",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        2,
+        5.0,
+    );
+    a.last().cloned().expect("/diagnostics_agg")["msg"].clone()
+}
+
+fn agg_level(agg: &Value, name: &str) -> Option<u64> {
+    agg["status"]
+        .as_array()?
+        .iter()
+        .find(|s| s["name"] == name)
+        .and_then(|s| s["level"].as_u64())
+}
+
+fn supervisor_message(agg: &Value) -> String {
+    agg["status"]
+        .as_array()
+        .and_then(|a| a.iter().find(|s| s["name"] == "/cpr/cpr_supervisor"))
+        .map(|s| s["message"].as_str().unwrap_or_default().to_string())
+        .unwrap_or_default()
+}
+
+fn position(state: &Value) -> [f64; 3] {
+    let p = &state["platform_position_m"];
+    [f(&p[0]), f(&p[1]), f(&p[2])]
+}
+
+/// The platform at rest: no torque, velocity zero, not moving over 0.3 s (simulator truth).
+fn assert_at_rest(stack: &Stack) {
+    let a = stack.sim_command("state").expect("sim state");
+    std::thread::sleep(Duration::from_millis(300));
+    let b = stack.sim_command("state").expect("sim state");
+    let (pa, pb) = (position(&a), position(&b));
+    let moved =
+        ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
+    assert!(moved < 1e-5, "moved {moved} m at rest: {a} → {b}");
+    let v = &b["platform_velocity_m_s"];
+    let speed = (f(&v[0]).powi(2) + f(&v[1]).powi(2) + f(&v[2]).powi(2)).sqrt();
+    assert!(speed < 1e-6, "{b}");
+}
+
+#[test]
+fn killing_the_controller_trips_the_estop_and_the_platform_rests() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut stack = compressing_stack("sup-kill", &[]);
+    // Per node: all there; the controller, IK, trajectory and supervisor not in ERROR while
+    // compressing (the bridge may report a late command of a loaded host as ERROR).
+    let agg = aggregate(&stack);
+    for node in [
+        "cpr_dct0040_bridge",
+        "cpr_controller",
+        "cpr_ik",
+        "cpr_trajectory",
+        "cpr_supervisor",
+    ] {
+        let level = agg_level(&agg, &format!("/cpr/{node}"));
+        assert!(level.is_some(), "{node} missing in {agg}");
+        if node != "cpr_dct0040_bridge" {
+            assert!(level.is_some_and(|l| l <= 1), "{node}: {level:?} in {agg}");
+        }
+    }
+    assert_eq!(
+        agg_level(&agg, "/cpr/cpr_supervisor"),
+        Some(0),
+        "{}",
+        supervisor_message(&agg)
+    );
+
+    // Nothing on /cpr/estop yet; kill the controller mid-compression.
+    let mut echo = stack.ns.command(binary("cpr-probe"));
+    echo.args([
+        "echo",
+        "estop",
+        "std_msgs/msg/Bool",
+        "--count",
+        "1",
+        "--timeout",
+        "10",
+    ]);
+    let echo = ChildGuard::spawn("estop echo", echo);
+    std::thread::sleep(Duration::from_millis(1500));
+    let killed_at = now_s();
+    stack.process("controller").expect("controller").signal(9);
+    let out = echo
+        .wait_with_timeout(Duration::from_secs(15))
+        .expect("echo ends");
+    let line: Value = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .expect("an e-stop message");
+    assert_eq!(line["msg"]["data"], true, "{line}");
+    let latency = f(&line["t"]) - killed_at;
+    eprintln!("e-stop {latency:.3} s after the controller was killed");
+    // controller_state_timeout is 0.5 s in params/sim.yaml; checks at 200 Hz.
+    assert!(
+        latency > 0.45 && latency < 1.1,
+        "e-stop {latency} s after the kill"
+    );
+    assert_at_rest(&stack);
+    // The reason is on /diagnostics_agg; the controller is the node in ERROR.
+    let agg = aggregate(&stack);
+    let why = supervisor_message(&agg);
+    assert!(why.contains("controller gone"), "{why}");
+    assert_eq!(agg_level(&agg, "/cpr/cpr_controller"), Some(2), "{agg}");
+    assert_eq!(agg_level(&agg, "/cpr"), Some(2), "{agg}");
+    // Reset refused while the controller is gone.
+    let refused = call(&stack, "/cpr/cpr_supervisor/reset");
+    assert_eq!(refused["success"], false, "{refused}");
+    assert!(
+        refused["message"]
+            .as_str()
+            .unwrap()
+            .contains("controller_state"),
+        "{refused}"
+    );
+    assert!(wait_estop(&stack, true, 3.0), "still latched");
+}
+
+#[test]
+fn tracking_error_limit_trips_and_reset_waits_for_the_cause_to_go() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let stack = compressing_stack("sup-track", &[]);
+    assert!(
+        stack.echo("estop", "std_msgs/msg/Bool", 1, 1.5).is_empty(),
+        "no e-stop while compressing within the limits"
+    );
+    // A limit below the running error (µm while compressing).
+    param_set(&stack, "max_tracking_error", "1.0e-7");
+    assert!(
+        wait_estop(&stack, true, 5.0),
+        "e-stop on the tracking error"
+    );
+    let agg = aggregate(&stack);
+    assert!(supervisor_message(&agg).contains("tracking error"), "{agg}");
+    // The error stays above 0.1 µm at rest (screws locked where the e-stop caught them, the
+    // setpoint held): refused, with the reason.
+    let refused = call(&stack, "/cpr/cpr_supervisor/reset");
+    assert_eq!(refused["success"], false, "{refused}");
+    assert!(
+        refused["message"]
+            .as_str()
+            .unwrap()
+            .contains("tracking error"),
+        "{refused}"
+    );
+    // The cause gone (limit back to 10 mm): accepted, /cpr/estop false.
+    param_set(&stack, "max_tracking_error", "0.01");
+    let accepted = call(&stack, "/cpr/cpr_supervisor/reset");
+    assert_eq!(accepted["success"], true, "{accepted}");
+    assert!(wait_estop(&stack, false, 5.0), "e-stop released");
+    let agg = aggregate(&stack);
+    assert_eq!(agg_level(&agg, "/cpr/cpr_supervisor"), Some(0), "{agg}");
+    // Re-armed by the same reset: the controller's latch cleared and the drive enabled
+    // again; the trajectory stays STOPPED, holding, until its own reset.
+    let deadline = Instant::now() + Duration::from_secs(8);
+    loop {
+        let c = stack.echo("controller_state", "cpr_msgs/msg/ControllerState", 3, 3.0);
+        let sim = stack.sim_command("state");
+        if c.len() == 3
+            && c.iter().all(|c| c["msg"]["fault"] == false)
+            && sim.as_ref().is_some_and(|s| s["enabled"] == true)
+        {
+            break;
+        }
+        assert!(Instant::now() < deadline, "not re-armed: {c:?} {sim:?}");
+    }
+    let status = latest(&stack, "status", "cpr_msgs/msg/CprStatus", 1.5);
+    assert_eq!(status["msg"]["phase"], "STOPPED", "{status}");
+    // Held under control now (torque on, so not locked): still within 0.1 mm.
+    let a = position(&stack.sim_command("state").expect("sim state"));
+    std::thread::sleep(Duration::from_millis(500));
+    let b = position(&stack.sim_command("state").expect("sim state"));
+    assert!((a[2] - b[2]).abs() < 1e-4, "{a:?} → {b:?}");
+}
+
+#[test]
+fn depth_beyond_the_maximum_trips_and_the_platform_stops() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let stack = compressing_stack("sup-depth", &[]);
+    // 53 mm strokes against a maximum of 40 + 5 mm.
+    param_set(&stack, "max_depth", "0.040");
+    assert!(wait_estop(&stack, true, 5.0), "e-stop on the depth");
+    let agg = aggregate(&stack);
+    let why = supervisor_message(&agg);
+    assert!(why.contains("depth"), "{why}");
+    // It tripped on the way down, between 45 mm and the stroke's 53 mm below the start.
+    let depth_mm: f64 = why
+        .split("depth ")
+        .nth(1)
+        .and_then(|s| s.split(" mm").next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{why}"));
+    assert!(depth_mm > 45.0 && depth_mm < 54.0, "{why}");
+    assert_at_rest(&stack);
+    let state = stack.sim_command("state").expect("sim state");
+    let chest_depth = f(&state["chest_depth_m"]);
+    assert!(
+        chest_depth > 0.040 && chest_depth < 0.06,
+        "stopped in the chest at {chest_depth} m: {state}"
+    );
+    // The trajectory is STOPPED by the e-stop: no compressions run, the cause is gone.
+    let status = latest(&stack, "status", "cpr_msgs/msg/CprStatus", 1.5);
+    assert_eq!(status["msg"]["phase"], "STOPPED", "{status}");
+    let accepted = call(&stack, "/cpr/cpr_supervisor/reset");
+    assert_eq!(accepted["success"], true, "{accepted}");
+    assert!(
+        accepted["message"].as_str().unwrap().contains("depth"),
+        "{accepted}"
+    );
+}

@@ -1,1 +1,214 @@
-//! (being written)
+//! `cpr-teleop` driven through a pipe (as a script would drive it; a terminal works the same
+//! in raw mode) on the simulated stack with the trajectory node in idle: held −z / +z keys
+//! move the platform down / up (FK on /cpr/platform_position, and the simulator's truth),
+//! it stops once the keys stop, and the e-stop key latches /cpr/estop true.
+
+use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
+use serde_json::Value;
+use std::io::{Read, Write};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The teleop process with its stdin as a pipe; killed on drop.
+struct Teleop {
+    child: Child,
+    stdout: Option<std::thread::JoinHandle<String>>,
+}
+
+impl Teleop {
+    fn keys(&mut self, keys: &str) {
+        let stdin = self.child.stdin.as_mut().expect("stdin");
+        stdin.write_all(keys.as_bytes()).expect("write keys");
+        stdin.flush().expect("flush keys");
+    }
+
+    /// Holds a key for `seconds`: repeats at 20 Hz, as a terminal's key repeat does.
+    fn hold(&mut self, key: &str, seconds: f64) {
+        let until = Instant::now() + Duration::from_secs_f64(seconds);
+        while Instant::now() < until {
+            self.keys(key);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Closes stdin (EOF quits) and returns the exit status and stdout.
+    fn finish(mut self) -> (Option<std::process::ExitStatus>, String) {
+        drop(self.child.stdin.take());
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let status = loop {
+            match self.child.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                _ => break None,
+            }
+        };
+        let out = self
+            .stdout
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default();
+        (status, out)
+    }
+}
+
+impl Drop for Teleop {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The newest platform position by FK (/cpr/platform_position) within 0.3 s.
+fn fk(stack: &Stack) -> [f64; 3] {
+    let all = stack.probe(
+        &[
+            "echo",
+            "platform_position",
+            "geometry_msgs/msg/PointStamped",
+            "--count",
+            "100",
+            "--timeout",
+            "2",
+        ],
+        Duration::from_secs(2),
+    );
+    let p = &all.last().expect("platform_position")["msg"]["point"];
+    [f(&p["x"]), f(&p["y"]), f(&p["z"])]
+}
+
+#[test]
+fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
+    let mut stack = Stack::start("teleop", &[], &[]);
+    let params = repo_root().join("params/sim.yaml").display().to_string();
+    let mut trajectory = stack.ns.command(binary("cpr-trajectory"));
+    trajectory.args(["--ros-args", "--params-file", &params, "-p", "mode:=idle"]);
+    stack
+        .processes
+        .push(ChildGuard::spawn("trajectory", trajectory));
+    // The loop is closed and the trajectory holds the platform in IDLE.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let s = stack.echo("status", "cpr_msgs/msg/CprStatus", 1, 3.0);
+        let c = stack.echo("controller_state", "cpr_msgs/msg/ControllerState", 3, 3.0);
+        if s.first().is_some_and(|s| s["msg"]["phase"] == "IDLE")
+            && c.len() == 3
+            && c.iter().all(|c| c["msg"]["fault"] == false)
+        {
+            break;
+        }
+        assert!(Instant::now() < deadline, "stack not up: {s:?} {c:?}");
+    }
+
+    let mut command = stack.ns.command(binary("cpr-teleop"));
+    command
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null());
+    let mut child = command.spawn().expect("spawn cpr-teleop");
+    let mut stdout = child.stdout.take().expect("stdout");
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = stdout.read_to_string(&mut s);
+        s
+    });
+    let mut teleop = Teleop {
+        child,
+        stdout: Some(reader),
+    };
+    std::thread::sleep(Duration::from_millis(1500)); // discovery
+
+    let start = fk(&stack);
+    // Down (−z) for 2 s at the default 5 mm/s; it goes on for the key timeout (0.5 s) after
+    // the last key: ≈ 12.5 mm.
+    teleop.hold("f", 2.0);
+    std::thread::sleep(Duration::from_millis(1200));
+    let low = fk(&stack);
+    std::thread::sleep(Duration::from_millis(1000));
+    let low_later = fk(&stack);
+    let down = start[2] - low[2];
+    eprintln!("down {:.2} mm", down * 1e3);
+    assert!(down > 0.010 && down < 0.0145, "moved down {down} m");
+    assert!(
+        (low[0] - start[0]).abs() < 2e-4 && (low[1] - start[1]).abs() < 2e-4,
+        "only along z: {start:?} → {low:?}"
+    );
+    assert!(
+        (low_later[2] - low[2]).abs() < 5e-5,
+        "stopped after the keys stopped: {low:?} → {low_later:?}"
+    );
+    // The simulator agrees with the FK.
+    let truth = stack.sim_command("state").expect("sim state");
+    assert!(
+        (f(&truth["platform_position_m"][2]) - low_later[2]).abs() < 1e-4,
+        "{truth}"
+    );
+
+    // Faster (×1.5 → 7.5 mm/s), up (+z) for 1.5 s (+ 0.5 s): ≈ 15 mm.
+    teleop.keys("+");
+    teleop.hold("r", 1.5);
+    std::thread::sleep(Duration::from_millis(1200));
+    let high = fk(&stack);
+    let up = high[2] - low_later[2];
+    eprintln!("up {:.2} mm", up * 1e3);
+    assert!(up > 0.012 && up < 0.0175, "moved up {up} m");
+    assert!(
+        up / 2.0 > 1.3 * down / 2.5,
+        "faster after +: up {up} m in 2 s vs down {down} m in 2.5 s"
+    );
+
+    // A stop key stops at once, while the key is still repeating.
+    teleop.hold("f", 0.5);
+    teleop.keys(" ");
+    std::thread::sleep(Duration::from_millis(600));
+    let a = fk(&stack);
+    std::thread::sleep(Duration::from_millis(500));
+    let b = fk(&stack);
+    assert!(
+        (a[2] - b[2]).abs() < 5e-5,
+        "still after the stop key: {a:?} → {b:?}"
+    );
+
+    // E-stop key: /cpr/estop true, latched.
+    teleop.keys("e");
+    std::thread::sleep(Duration::from_millis(500));
+    let estop = stack.probe(
+        &[
+            "echo",
+            "estop",
+            "std_msgs/msg/Bool",
+            "--count",
+            "10",
+            "--timeout",
+            "1.5",
+        ],
+        Duration::from_secs(2),
+    );
+    assert!(
+        estop.last().is_some_and(|m| m["msg"]["data"] == true),
+        "{estop:?}"
+    );
+    let states = stack.echo("controller_state", "cpr_msgs/msg/ControllerState", 3, 3.0);
+    assert!(
+        states.iter().all(|s| s["msg"]["fault_reason"] == "e-stop"),
+        "{states:?}"
+    );
+
+    // EOF quits with exit 0; the status line showed the position (mm) and the phase.
+    let (status, out) = teleop.finish();
+    assert!(status.is_some_and(|s| s.success()), "{status:?}\n{out}");
+    assert!(out.contains("z  -1"), "{out}");
+    assert!(out.contains("IDLE") || out.contains("STOPPED"), "{out}");
+    assert!(out.contains("E-STOP"), "{out}");
+    // Refused cleanly without a terminal or a pipe.
+    let mut closed = stack.ns.command(binary("cpr-teleop"));
+    closed.stdin(Stdio::null());
+    let o = closed.output().expect("run cpr-teleop");
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("neither a terminal nor a pipe"));
+}

@@ -199,13 +199,46 @@ pub struct Stack {
     pub ns: NetNs,
     pub run_dir: PathBuf,
     pub processes: Vec<ChildGuard>,
+    /// The simulator's and bridge's own namespace on two hosts (see `start_two_hosts`).
+    pub drive_host: Option<NetNs>,
 }
 
 impl Stack {
     /// Starts simulator → bridge → IK → controller with `params/sim.yaml` plus `extra` `-p`
     /// overrides per node (node label → arguments after --ros-args).
     pub fn start(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
+        Stack::start_on(label, sim_args, extra, false)
+    }
+
+    /// As [`Stack::start`], but on two "hosts" (DESIGN.md §10): the simulator and the bridge
+    /// in the namespace [`Stack::drive_host`], IK and controller (and whatever is started
+    /// later, probes included) in [`Stack::ns`]; the two are joined by a veth pair
+    /// (drive host 10.231.0.1, node host 10.231.0.2), which [`Stack::set_link`] takes down and up.
+    pub fn start_two_hosts(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
+        Stack::start_on(label, sim_args, extra, true)
+    }
+
+    fn start_on(
+        label: &str,
+        sim_args: &[&str],
+        extra: &[(&str, &[&str])],
+        two_hosts: bool,
+    ) -> Stack {
         let ns = NetNs::new(label);
+        let drive_host = two_hosts.then(|| {
+            let host = NetNs::new(&format!("{label}-drive"));
+            let status = Command::new(netns_script())
+                .args(["link", &host.name, &ns.name, "10.231.0.1", "10.231.0.2"])
+                .status()
+                .expect("run tests/support/netns link");
+            assert!(
+                status.success(),
+                "could not link {} and {}",
+                host.name,
+                ns.name
+            );
+            host
+        });
         let run_dir =
             std::env::temp_dir().join(format!("cpr-stack-{}-{}", label, std::process::id()));
         let _ = std::fs::remove_dir_all(&run_dir);
@@ -216,8 +249,9 @@ impl Stack {
             ns,
             run_dir: run_dir.clone(),
             processes: Vec::new(),
+            drive_host,
         };
-        let mut sim = stack.ns.command(binary("dct0040-sim"));
+        let mut sim = stack.drive_ns().command(binary("dct0040-sim"));
         sim.args([
             "--link",
             &link.display().to_string(),
@@ -242,7 +276,11 @@ impl Stack {
             ("cpr-ik", "ik"),
             ("cpr-controller", "controller"),
         ] {
-            let mut c = stack.ns.command(binary(name));
+            let mut c = if node_label == "bridge" {
+                stack.drive_ns().command(binary(name))
+            } else {
+                stack.ns.command(binary(name))
+            };
             c.args(["--ros-args", "--params-file", &params]);
             if node_label == "bridge" {
                 c.args(["-p", &format!("port:={}", link.display())]);
@@ -255,6 +293,53 @@ impl Stack {
             stack.processes.push(ChildGuard::spawn(node_label, c));
         }
         stack
+    }
+
+    /// Stops every process (SIGINT, then SIGKILL after 2 s; last started first) and returns
+    /// their stderr, each under its label (for the message of a failed test).
+    pub fn stop_and_collect_logs(&mut self) -> String {
+        let mut text = String::new();
+        while let Some(p) = self.processes.pop() {
+            let label = p.label.clone();
+            p.signal(2);
+            if let Some(out) = p.wait_with_timeout(Duration::from_secs(2)) {
+                text.push_str(&format!(
+                    "--- {label} ({})\n{}\n",
+                    out.status,
+                    String::from_utf8_lossy(&out.stderr)
+                ));
+            }
+        }
+        text
+    }
+
+    /// The namespace of the simulator and the bridge (the drive host).
+    pub fn drive_ns(&self) -> &NetNs {
+        self.drive_host.as_ref().unwrap_or(&self.ns)
+    }
+
+    /// Starts one more node (`program`, e.g. `cpr-trajectory`) under `label` in the node
+    /// host, with `params/sim.yaml` and then `args` after `--ros-args`.
+    pub fn start_node(&mut self, label: &str, program: &str, args: &[&str]) {
+        let params = repo_root().join("params/sim.yaml").display().to_string();
+        let mut c = self.ns.command(binary(program));
+        c.args(["--ros-args", "--params-file", &params]).args(args);
+        self.processes.push(ChildGuard::spawn(label, c));
+    }
+
+    /// Takes the veth link between the two hosts down (`false`) or up again (`true`).
+    pub fn set_link(&self, up: bool) {
+        let host = self
+            .drive_host
+            .as_ref()
+            .expect("set_link needs a stack from start_two_hosts");
+        for ns in [host, &self.ns] {
+            let status = Command::new(netns_script())
+                .args([if up { "restore" } else { "cut" }, &ns.name])
+                .status()
+                .expect("run tests/support/netns");
+            assert!(status.success(), "netns cut/restore {} failed", ns.name);
+        }
     }
 
     /// The process started under `label`.
@@ -309,6 +394,211 @@ impl Stack {
         let mut line = String::new();
         BufReader::new(stream).read_line(&mut line).ok()?;
         serde_json::from_str(&line).ok()
+    }
+}
+
+/// The simulator's true plant and drive state, as far as the safe state is concerned.
+#[derive(Debug, Clone, Copy)]
+pub struct Plant {
+    /// Platform position, m (cpr_base).
+    pub position: [f64; 3],
+    /// Platform velocity, m/s.
+    pub velocity: [f64; 3],
+    /// Torque applied to each screw, N·m.
+    pub torques: [f64; 3],
+    /// Whether the drive is enabled.
+    pub enabled: bool,
+    /// Depth of the simulated chest's compression, m.
+    pub chest_depth: f64,
+}
+
+impl Plant {
+    /// From the JSON of the simulator's `state` command.
+    pub fn from_state(state: &serde_json::Value) -> Plant {
+        let v3 = |key: &str| {
+            let a = &state[key];
+            [0, 1, 2].map(|i| a[i].as_f64().unwrap_or(f64::NAN))
+        };
+        Plant {
+            position: v3("platform_position_m"),
+            velocity: v3("platform_velocity_m_s"),
+            torques: v3("torques_nm"),
+            enabled: state["enabled"].as_bool().unwrap_or(true),
+            chest_depth: state["chest_depth_m"].as_f64().unwrap_or(0.0),
+        }
+    }
+
+    /// No torque on any screw (zero command, or the drive disabled).
+    pub fn torque_free(&self) -> bool {
+        !self.enabled || self.torques.iter().all(|t| *t == 0.0)
+    }
+
+    /// Speed of the platform, m/s.
+    pub fn speed(&self) -> f64 {
+        norm(self.velocity)
+    }
+
+    /// Distance from `to`, m.
+    pub fn distance(&self, to: [f64; 3]) -> f64 {
+        norm([0, 1, 2].map(|i| self.position[i] - to[i]))
+    }
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// How a fault ended: the time from the fault to the safe state and how far the platform
+/// went from where it was when the fault hit.
+#[derive(Debug, Clone, Copy)]
+pub struct SafeStateReport {
+    /// Fault → torque-free (or held at rest, see [`Stack::await_safe_state`]).
+    pub after: Duration,
+    /// Largest distance from the position at the fault, m.
+    pub moved_m: f64,
+}
+
+impl SafeStateReport {
+    /// The line the README's fault table is made from: `FAULT-TIME <row> <ms> ms, moved <mm> mm`.
+    pub fn print(&self, row: &str) {
+        eprintln!(
+            "FAULT-TIME {row} {:.1} ms, moved {:.2} mm",
+            self.after.as_secs_f64() * 1e3,
+            self.moved_m * 1e3
+        );
+    }
+}
+
+/// What counts as the safe state of one fault row.
+#[derive(Debug, Clone, Copy)]
+pub struct SafeStateBound {
+    /// The safe state must be reached within this time of the fault.
+    pub within: Duration,
+    /// The platform may end at most this far from where it was when the fault hit (m).
+    pub max_move_m: f64,
+    /// The safe state must last at least this long.
+    pub hold: Duration,
+    /// Zero torque required (true), or an active hold at rest is also safe (false).
+    pub torque_free: bool,
+}
+
+impl Stack {
+    /// The simulator's true plant state (panics when the simulator does not answer).
+    pub fn plant(&self) -> Plant {
+        Plant::from_state(&self.sim_command("state").expect("simulator state"))
+    }
+
+    /// Waits for the safe state after a fault at `fault_at` (the platform then at `at_fault`):
+    /// from some moment within `bound.within` on, for `bound.hold`, every sample of the plant
+    /// shows zero torque on every screw or the drive disabled (unless `!bound.torque_free`:
+    /// then an active hold is safe too) and the platform at rest (within 0.1 mm of where it
+    /// was at that moment, slower than 1 mm/s), never farther than `bound.max_move_m` from
+    /// `at_fault`. The time to the safe state is that moment. Prints the report (if `print`,
+    /// see [`SafeStateReport::print`]); panics naming what was violated.
+    pub fn await_safe_state(
+        &self,
+        row: &str,
+        fault_at: Instant,
+        at_fault: [f64; 3],
+        bound: SafeStateBound,
+        print: bool,
+    ) -> SafeStateReport {
+        let mut moved: f64 = 0.0;
+        // The start of the current safe, at-rest stretch: (elapsed since the fault, position).
+        let mut stretch: Option<(Duration, [f64; 3])> = None;
+        let reached = loop {
+            let p = self.plant();
+            let now = fault_at.elapsed();
+            moved = moved.max(p.distance(at_fault));
+            let safe = (p.torque_free() || !bound.torque_free) && p.speed() < 1e-3;
+            stretch = match stretch {
+                Some((t, r)) if safe && p.distance(r) < 1e-4 => Some((t, r)),
+                _ if safe => Some((now, p.position)),
+                _ => None,
+            };
+            if let Some((t, _)) = stretch {
+                if now - t >= bound.hold {
+                    break t;
+                }
+            }
+            assert!(
+                now < bound.within + bound.hold + Duration::from_secs(1),
+                "{row}: no safe state (zero torque{}, at rest) lasting {:?} within {:?} of the \
+                 fault; last: {p:?}",
+                if bound.torque_free { "" } else { " or held" },
+                bound.hold,
+                bound.within
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        };
+        let report = SafeStateReport {
+            after: reached,
+            moved_m: moved,
+        };
+        if print {
+            report.print(row);
+        }
+        assert!(
+            reached <= bound.within,
+            "{row}: safe state after {reached:?}, bound {:?}",
+            bound.within
+        );
+        assert!(
+            moved <= bound.max_move_m,
+            "{row}: moved {:.2} mm from the position at the fault (bound {:.2} mm)",
+            moved * 1e3,
+            bound.max_move_m * 1e3
+        );
+        report
+    }
+
+    /// Calls a service (`std_srvs/srv/Trigger` or `SetBool` with `json`) by cpr-probe.
+    pub fn call(&self, service: &str, kind: &str, json: Option<&str>) -> serde_json::Value {
+        let mut args = vec!["call", service, kind];
+        args.extend(json);
+        args.extend(["--timeout", "8"]);
+        self.probe(&args, Duration::from_secs(8))
+            .into_iter()
+            .next()
+            .unwrap_or(serde_json::Value::Null)
+    }
+
+    /// The latest /cpr/status: the newest by stamp of what arrives in 1.5 s (a late joiner of
+    /// the latched topic gets the writer's history first).
+    pub fn status(&self) -> Option<serde_json::Value> {
+        let stamp = |m: &serde_json::Value| {
+            let s = &m["msg"]["header"]["stamp"];
+            s["sec"].as_f64().unwrap_or(0.0) + s["nanosec"].as_f64().unwrap_or(0.0) * 1e-9
+        };
+        self.echo("status", "cpr_msgs/msg/CprStatus", 100_000, 1.5)
+            .into_iter()
+            .max_by(|a, b| stamp(a).total_cmp(&stamp(b)))
+            .map(|m| m["msg"].clone())
+    }
+
+    /// Waits until /cpr/status reports `phase` with at least `compressions` done.
+    pub fn wait_for_phase(
+        &self,
+        phase: &str,
+        compressions: u64,
+        timeout: Duration,
+    ) -> serde_json::Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let status = self.status();
+            if let Some(s) = &status {
+                if s["phase"] == phase
+                    && s["compressions_done"].as_u64().unwrap_or(0) >= compressions
+                {
+                    return s.clone();
+                }
+            }
+            assert!(
+                Instant::now() < deadline,
+                "no {phase} with {compressions} compressions within {timeout:?}: {status:?}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
     }
 }
 

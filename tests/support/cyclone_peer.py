@@ -3,7 +3,13 @@
 talks to our nodes with ROS 2 type and topic names.
 
     cyclone_peer.py joint-interop --amplitude A   # used by tests/dds_interop.rs
-    cyclone_peer.py estop true|false               # publish /cpr/estop (latched)
+    cyclone_peer.py estop true|false [--delay S] [--mark PATH]
+                                                   # publish /cpr/estop (latched), S s after start,
+                                                   # creating PATH just before the write
+    cyclone_peer.py flood --count N [--rate HZ] [--delay S] [--mark PATH]
+                                                   # N bad inputs, round robin: NaN, infinite and
+                                                   # out-of-range task setpoints, joint setpoints
+                                                   # and teleop targets, at HZ (0: at once)
 
 joint-interop: subscribes to rt/cpr/joint_states (sensor_msgs/JointState) and
 rt/cpr/status (cpr_msgs/CprStatus), checks them field by field, and publishes
@@ -29,7 +35,8 @@ from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
-from make_fixtures import Bool, CprStatus, Header, JointState, Point, PointStamped, Time  # noqa: E402
+from make_fixtures import (  # noqa: E402
+    Bool, CprStatus, Header, JointSetpoint, JointState, Point, PointStamped, TaskSetpoint, Time, Vector3)
 
 POINT = dict(x=0.0125, y=-0.025, z=-0.11875)
 FRAME = "cpr_base"
@@ -119,12 +126,71 @@ def joint_interop(amplitude, timeout_s):
     return 0 if ok else 1
 
 
-def estop(value, hold_s):
+def estop(value, hold_s, delay_s=0.0, mark=None):
     dp = participant()
     writer = DataWriter(dp, Topic(dp, "rt/cpr/estop", Bool), qos=reliable(transient_local=True))
+    # A delay lets discovery finish first, so the time of the write is the time of the fault.
+    time.sleep(delay_s)
+    written_at = time.time()
+    if mark:
+        Path(mark).touch()
     writer.write(Bool(data=value))
     time.sleep(hold_s)
-    print(json.dumps({"ok": True, "estop": value}), flush=True)
+    print(json.dumps({"ok": True, "estop": value, "written_at": written_at}), flush=True)
+    return 0
+
+
+def stamp_now():
+    now = time.time()
+    sec = int(now)
+    return Header(stamp=Time(sec=sec, nanosec=int((now - sec) * 1e9)), frame_id=FRAME)
+
+
+NAN, INF = float("nan"), float("inf")
+# Task positions (m): NaN, infinite, out of the workspace, out of the joint limits.
+BAD_POINTS = [(NAN, 0.0, -0.13), (0.0, INF, -0.13), (0.0, 0.0, -INF), (0.0, 0.0, -0.5), (0.09, 0.0, -0.12),
+              (1.0, 1.0, -1.0)]
+# Screw angles (rad): NaN, infinite, far beyond the prismatic limit (±50 mm is ±105 rad).
+BAD_ANGLES = [[NAN, 0.0, 0.0], [INF, INF, INF], [1000.0, 1000.0, 1000.0], [-1000.0, 0.0, 1000.0],
+              [200.0, 200.0, 200.0]]
+
+
+def flood(count, rate, delay_s, mark):
+    """Round robin of bad inputs at `rate` messages/s (0: as fast as the writers take them);
+    prints what was sent."""
+    dp = participant()
+    tasks = DataWriter(dp, Topic(dp, "rt/cpr/task_setpoint", TaskSetpoint), qos=best_effort())
+    joints = DataWriter(dp, Topic(dp, "rt/cpr/joint_setpoint", JointSetpoint), qos=best_effort())
+    targets = DataWriter(dp, Topic(dp, "rt/cpr/teleop/target", PointStamped), qos=reliable(depth=10))
+    time.sleep(delay_s)
+    if mark:
+        Path(mark).touch()
+    start = time.monotonic()
+    sent = {"task_setpoint": 0, "joint_setpoint": 0, "teleop_target": 0}
+    zero = Vector3(x=0.0, y=0.0, z=0.0)
+    for i in range(count):
+        if rate > 0:
+            ahead = start + i / rate - time.monotonic()
+            if ahead > 0:
+                time.sleep(ahead)
+        kind = i % 3
+        if kind == 0:
+            x, y, z = BAD_POINTS[(i // 3) % len(BAD_POINTS)]
+            tasks.write(TaskSetpoint(header=stamp_now(), position=Point(x=x, y=y, z=z), velocity=zero,
+                                     acceleration=zero, seq=i, phase="FLOOD"))
+            sent["task_setpoint"] += 1
+        elif kind == 1:
+            angles = BAD_ANGLES[(i // 3) % len(BAD_ANGLES)]
+            joints.write(JointSetpoint(header=stamp_now(), name=["screw_1", "screw_2", "screw_3"],
+                                       position=angles, velocity=[0.0] * 3, acceleration=[0.0] * 3))
+            sent["joint_setpoint"] += 1
+        else:
+            x, y, z = BAD_POINTS[(i // 3) % len(BAD_POINTS)]
+            targets.write(PointStamped(header=stamp_now(), point=Point(x=x, y=y, z=z)))
+            sent["teleop_target"] += 1
+    elapsed = time.monotonic() - start
+    time.sleep(0.5)
+    print(json.dumps({"ok": True, "sent": sent, "elapsed_s": elapsed}), flush=True)
     return 0
 
 
@@ -137,10 +203,19 @@ def main():
     e = sub.add_parser("estop")
     e.add_argument("value", choices=["true", "false"])
     e.add_argument("--hold", type=float, default=2.0)
+    e.add_argument("--delay", type=float, default=0.0)
+    e.add_argument("--mark")
+    f = sub.add_parser("flood")
+    f.add_argument("--count", type=int, required=True)
+    f.add_argument("--rate", type=float, default=0.0)
+    f.add_argument("--delay", type=float, default=1.0)
+    f.add_argument("--mark")
     args = parser.parse_args()
+    if args.command == "flood":
+        return flood(args.count, args.rate, args.delay, args.mark)
     if args.command == "joint-interop":
         return joint_interop(args.amplitude, args.timeout)
-    return estop(args.value == "true", args.hold)
+    return estop(args.value == "true", args.hold, args.delay, args.mark)
 
 
 if __name__ == "__main__":

@@ -158,6 +158,7 @@ struct Controller {
     faults: u64,
     saturated_cycles: u64,
     holds: u64,
+    rejected_setpoints: u64,
 }
 
 /// Screw angles, rates and measured torques in screw_1..3 order.
@@ -440,6 +441,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
         faults: 0,
         saturated_cycles: 0,
         holds: 0,
+        rejected_setpoints: 0,
     };
 
     let state_stream = joint_states.async_stream();
@@ -454,6 +456,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     let mut report = tokio::time::interval(Duration::from_secs(1));
     let mut last_fault: Option<Fault> = None;
     let mut fault_log = RateLimitedLog::default();
+    let mut reject_log = RateLimitedLog::default();
     let mut last_force = Vector3::zeros();
     loop {
         tokio::select! {
@@ -486,7 +489,16 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
             Some(received) = setpoint_stream.next() => {
                 let Ok((sp, _)) = received else { continue };
                 let to3 = |v: &[f64]| (v.len() == 3 && v.iter().all(|x| x.is_finite())).then(|| Vector3::new(v[0], v[1], v[2]));
-                if let (Some(angle), Some(rate), Some(acceleration)) = (to3(&sp.position), to3(&sp.velocity), to3(&sp.acceleration)) {
+                // Beyond the prismatic limit |d| ≤ S: rejected (DESIGN.md §9), whoever sent it.
+                let stroke = controller.model.geometry().half_stroke;
+                let within = |a: &Vector3<f64>| controller.model.nut_displacements(a).iter().all(|d| d.abs() <= stroke + 1e-9);
+                let parsed = (to3(&sp.position), to3(&sp.velocity), to3(&sp.acceleration));
+                if !matches!(parsed, (Some(a), Some(_), Some(_)) if within(&a)) {
+                    controller.rejected_setpoints += 1;
+                    reject_log.report(&log, "rejected a joint setpoint: not finite or beyond the prismatic limit");
+                    continue;
+                }
+                if let (Some(angle), Some(rate), Some(acceleration)) = parsed {
                     controller.setpoints.push(TimedSetpoint {
                         time: time::seconds(&sp.header.stamp),
                         setpoint: ScrewSetpoint { angle, rate, acceleration },
@@ -538,6 +550,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                     .value("faults", controller.faults)
                     .value("saturated_cycles", controller.saturated_cycles)
                     .value("holds", controller.holds)
+                    .value("rejected_setpoints", controller.rejected_setpoints)
                     .value("estop_latched", controller.estop_latched)
                     .value("external_force_z", format!("{:.1}", last_force.z))]);
             }

@@ -120,6 +120,7 @@ async fn run(node: &mut RosNode, model: &RobotModel) -> Result<(), StartupError>
         ..Default::default()
     };
     let mut last_valid: Option<ScrewMotion> = None;
+    let mut last_log: Option<std::time::Instant> = None;
     loop {
         tokio::select! {
             Some(received) = task_stream.next() => {
@@ -139,10 +140,13 @@ async fn run(node: &mut RosNode, model: &RobotModel) -> Result<(), StartupError>
                     Err(reason) => {
                         counters.rejected += 1;
                         let text = reason.to_string();
-                        if text != counters.last_rejection {
+                        // A flood of bad setpoints must not become a flood of log lines
+                        // (stderr and /rosout) that starves the control loop: at most 1/s.
+                        if text != counters.last_rejection && last_log.is_none_or(|t: std::time::Instant| t.elapsed() >= Duration::from_secs(1)) {
                             log.warn(&format!("rejected task setpoint: {text}; holding the last valid one"));
-                            counters.last_rejection = text;
+                            last_log = Some(std::time::Instant::now());
                         }
+                        counters.last_rejection = text;
                         if let Some(held) = last_valid.as_mut() {
                             held.rate = Vector3::zeros();
                             held.acceleration = Vector3::zeros();

@@ -116,10 +116,28 @@ impl LaunchFile {
             .as_vec()
             .ok_or_else(|| err("nodes", "missing list of nodes".into()))?;
         let mut nodes = Vec::new();
+        let mut disabled = Vec::new();
         for (i, entry) in nodes_yaml.iter().enumerate() {
             let key = format!("nodes[{i}]");
             let name = scalar(&entry["name"]).ok_or_else(|| err(&key, "missing 'name'".into()))?;
             let key = format!("nodes[{i}] ({name})");
+            // `enabled: "${record}"`: the entry is skipped when the value is empty or false.
+            match &entry["enabled"] {
+                Yaml::BadValue => {}
+                Yaml::Boolean(true) => {}
+                Yaml::Boolean(false) => {
+                    disabled.push(name);
+                    continue;
+                }
+                Yaml::String(text) => {
+                    let value = sub(&key, text)?;
+                    if value.is_empty() || value == "false" {
+                        disabled.push(name);
+                        continue;
+                    }
+                }
+                _ => return Err(err(&key, "enabled must be true, false or a string".into())),
+            }
             let executable = scalar(&entry["executable"])
                 .ok_or_else(|| err(&key, "missing 'executable'".into()))?;
             let args = match &entry["args"] {
@@ -184,13 +202,16 @@ impl LaunchFile {
                 .map(|n| {
                     let n = scalar(n)
                         .ok_or_else(|| err("stop_order", "names must be strings".into()))?;
-                    if nodes.iter().any(|e| e.name == n) {
+                    if nodes.iter().any(|e| e.name == n) || disabled.contains(&n) {
                         Ok(n)
                     } else {
                         Err(err("stop_order", format!("unknown node '{n}'")))
                     }
                 })
-                .collect::<Result<Vec<_>, _>>()?,
+                .collect::<Result<Vec<_>, _>>()?
+                .into_iter()
+                .filter(|n| !disabled.contains(n))
+                .collect(),
             _ => return Err(err("stop_order", "must be a list of node names".into())),
         };
         Ok(LaunchFile { nodes, stop_order })
@@ -211,6 +232,31 @@ impl LaunchFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn entries_can_be_enabled_by_a_variable() {
+        let text = r#"
+nodes:
+  - name: recorder
+    executable: cpr-recorder
+    enabled: "${record}"
+    args: [--ros-args, -p, "output:=${record}"]
+  - name: sim
+    executable: dct0040-sim
+stop_order: [sim, recorder]
+"#;
+        let mut v = vars();
+        v.insert("record".into(), String::new());
+        let off = LaunchFile::parse(text, "t.yaml", &v).unwrap();
+        assert_eq!(off.nodes.len(), 1);
+        assert_eq!(off.stop_order, ["sim"]);
+        v.insert("record".into(), "/tmp/bag".into());
+        let on = LaunchFile::parse(text, "t.yaml", &v).unwrap();
+        assert_eq!(on.nodes[0].args, ["--ros-args", "-p", "output:=/tmp/bag"]);
+        assert_eq!(on.stop_order, ["sim", "recorder"]);
+        let bad = text.replace("\"${record}\"", "[1]");
+        assert!(LaunchFile::parse(&bad, "t.yaml", &v).is_err());
+    }
 
     fn vars() -> BTreeMap<String, String> {
         BTreeMap::from([

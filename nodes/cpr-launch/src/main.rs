@@ -5,7 +5,7 @@
 //!
 //! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]`
 //! runs launch-scripts/sim.yaml (built in) on the simulated DCT0040;
-//! `cpr-launch FILE [--duration S]` runs any launch file.
+//! `cpr-launch FILE [--duration S] [--record DIR]` runs any launch file (`${record}` is DIR).
 
 mod launch_file;
 mod supervisor;
@@ -77,7 +77,11 @@ fn main() {
     if let Err(e) = std::fs::create_dir_all(&run_dir) {
         bad_input(format!("cannot create {}: {e}", run_dir.display()));
     }
-    let mut variables = BTreeMap::from([("run_dir".to_string(), run_dir.display().to_string())]);
+    // `${record}` is empty unless `--record DIR` is given (it enables the recorder entry).
+    let mut variables = BTreeMap::from([
+        ("run_dir".to_string(), run_dir.display().to_string()),
+        ("record".to_string(), String::new()),
+    ]);
     let (text, source, duration, params_path) = match cli.command {
         Command::Sim {
             mode,
@@ -86,10 +90,7 @@ fn main() {
             params,
         } => {
             if let Some(dir) = record {
-                bad_input(format!(
-                    "--record {}: the recorder (cpr-recorder) is not part of this build yet",
-                    dir.display()
-                ));
+                variables.insert("record".into(), record_dir(&dir));
             }
             let params_path = match params {
                 Some(p) => {
@@ -142,6 +143,12 @@ fn main() {
                                 .unwrap_or_else(|e| bad_input(format!("--duration {e}"))),
                         );
                     }
+                    "--record" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--record needs a directory"));
+                        variables.insert("record".into(), record_dir(&PathBuf::from(value)));
+                    }
                     other => bad_input(format!(
                         "unexpected argument '{other}' after the launch file"
                     )),
@@ -161,6 +168,25 @@ fn main() {
     let code = supervisor::run(launch, duration, params_path);
     let _ = std::fs::remove_dir_all(&run_dir);
     std::process::exit(code);
+}
+
+/// The bag directory of `--record DIR`, absolute; refused (exit 2) if it exists and is not
+/// empty, since the recorder would refuse it only after the stack had started.
+fn record_dir(dir: &std::path::Path) -> String {
+    if let Ok(mut entries) = std::fs::read_dir(dir) {
+        if entries.next().is_some() {
+            bad_input(format!(
+                "--record {}: the directory exists and is not empty",
+                dir.display()
+            ));
+        }
+    } else if dir.exists() {
+        bad_input(format!("--record {}: not a directory", dir.display()));
+    }
+    std::path::absolute(dir)
+        .unwrap_or_else(|e| bad_input(format!("--record {}: {e}", dir.display())))
+        .display()
+        .to_string()
 }
 
 /// The compression mode (`continuous`, `30:2`, `15:2`) the params file gives the trajectory

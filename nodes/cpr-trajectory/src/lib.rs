@@ -316,6 +316,28 @@ impl Driver {
         }
     }
 
+    /// The control loop is lost (no fault-free /cpr/controller_state for too long; the
+    /// controller or the drive has zeroed the torque): while compressing (ACTIVE, PAUSED),
+    /// stop and publish no setpoints at all, so when the loop comes back the controller holds
+    /// the platform where the self-locking screws stopped it (its own hold on setpoint
+    /// timeout) instead of pulling it to a setpoint of before the outage; no retract (no
+    /// motion without the loop); STOPPED until `reset`, which then holds the freshly measured
+    /// position. Compressions never resume on their own. Returns whether it stopped.
+    pub fn loop_lost(&mut self, _t: f64, reason: &str) -> bool {
+        if !matches!(self.machine.phase(), Phase::Active | Phase::Paused) {
+            return false;
+        }
+        self.machine.fault(reason.to_string());
+        self.motion = Motion::Nothing;
+        self.last = None;
+        self.retract_pending = false;
+        self.event(
+            EventLevel::Error,
+            format!("stopped: {reason}; no setpoints until reset (the controller holds)"),
+        );
+        true
+    }
+
     // ----- requests ---------------------------------------------------------------------
 
     /// A service request; Ok(message) or Err(refusal message).

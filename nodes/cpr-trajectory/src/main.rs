@@ -50,6 +50,10 @@ fn declarations() -> Vec<ParameterDeclaration> {
         ParameterDeclaration::new("contact_force", 10.0)
             .description("contact when controller_state.external_force.z exceeds this for 20 ms (N)")
             .float_range(0.5, 200.0, 0.0),
+        ParameterDeclaration::new("loop_timeout", 0.5)
+            .description("no fault-free controller_state for this long (s) while compressing → STOPPED, holding, until reset")
+            .float_range(0.01, 10.0, 0.0)
+            .read_only(),
         ParameterDeclaration::new("park_position", ParamValue::DoubleArray(Vec::new()))
             .description("[x, y, z] (m) STOPPED retracts to; empty: the home position")
             .read_only(),
@@ -306,6 +310,10 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
     let mut last_status: Option<(Status, f64)> = None;
     let mut last_diagnostic = f64::NEG_INFINITY;
     let mut teleop_rejections: u64 = 0;
+    let loop_timeout = node.parameter_f64("loop_timeout").unwrap_or(0.5);
+    // The last fault-free controller_state (the control loop is closed), by this clock.
+    let mut loop_ok_at: Option<f64> = None;
+    let mut teleop_logged_at: Option<f64> = None;
     loop {
         tokio::select! {
             _ = ticker.tick() => {}
@@ -332,6 +340,22 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
         }
         while let Ok(Some((msg, _))) = controller.take() {
             driver.force(t, msg.external_force.z);
+            if !msg.fault {
+                loop_ok_at = Some(now);
+            }
+        }
+        if matches!(driver.status().phase, "ACTIVE" | "PAUSED") {
+            let reason = match loop_ok_at {
+                None => Some("control loop lost (no fault-free controller_state yet)".to_string()),
+                Some(at) if now - at > loop_timeout => Some(format!(
+                    "control loop lost (no fault-free controller_state for {:.0} ms)",
+                    (now - at) * 1e3
+                )),
+                Some(_) => None,
+            };
+            if let Some(reason) = reason {
+                driver.loop_lost(t, &reason);
+            }
         }
         while let Ok(Some((msg, _))) = estop.take() {
             driver.estop(t, msg.data);
@@ -342,8 +366,12 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
                 Ok(false) => {}
                 Err(e) => {
                     teleop_rejections += 1;
-                    log.warn(&e);
-                    diagnostics.publish(&[DiagStatus::new("teleop", Level::Warn, e)]);
+                    // At most one line a second: a flood of bad targets must not starve the loop.
+                    if teleop_logged_at.is_none_or(|at| now - at >= 1.0) {
+                        teleop_logged_at = Some(now);
+                        log.warn(&e);
+                        diagnostics.publish(&[DiagStatus::new("teleop", Level::Warn, e)]);
+                    }
                 }
             }
         }

@@ -253,3 +253,29 @@ fn paper_mode_pauses_on_the_path_and_stops() {
     d.request(t, Request::Reset).unwrap();
     assert!(d.set_mode(t, "continuous").is_ok());
 }
+
+#[test]
+fn a_lost_control_loop_stops_compressions_without_setpoints_until_reset() {
+    let mut d = driver(Mode::Cpr(CompressionMode::Continuous), Config::default());
+    let start = Vector3::new(0.0, 0.0, -0.130);
+    d.platform_position(0.0, start);
+    let mut t = 0.0;
+    run(&mut d, &mut t, 0.01, f64::NEG_INFINITY);
+    assert!(!d.loop_lost(t, "test"), "nothing to stop in IDLE");
+    d.request(t, Request::Adjust).unwrap();
+    d.request(t, Request::LockStart).unwrap();
+    d.request(t, Request::Start).unwrap();
+    run(&mut d, &mut t, 0.2, f64::NEG_INFINITY);
+    assert!(d.loop_lost(t, "control loop lost"));
+    assert_eq!(d.status().phase, "STOPPED");
+    // No setpoints while stopped: the controller holds where the screws stopped the platform.
+    assert!(d.tick(t + 0.001).is_none());
+    let stopped_at = Vector3::new(0.0, 0.0, -0.150);
+    d.platform_position(t, stopped_at);
+    assert!(d.tick(t + 0.002).is_none(), "no motion, no retract");
+    assert!(d.request(t, Request::Start).is_err(), "latched until reset");
+    d.request(t, Request::Reset).unwrap();
+    assert_eq!(d.status().phase, "IDLE");
+    // Reset holds the freshly measured position, not a setpoint from before the loss.
+    assert_eq!(d.tick(t + 0.003).unwrap().position, stopped_at);
+}

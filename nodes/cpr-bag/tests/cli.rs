@@ -1,0 +1,329 @@
+//! The `cpr-bag` command line on synthetic bags with known truth (written with
+//! rosbag2_mcap::BagWriter from the trajectory node's own compression plan).
+
+use cpr_bag::synth::{write_bag, Profile, Truth};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn cpr_bag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cpr-bag"))
+        .args(args)
+        .env("CPR_BAG_FONT", "none")
+        .output()
+        .expect("runs cpr-bag")
+}
+
+/// 102 /min, 53 mm, 30:2 with 3 s ventilation pauses, a 12 s pause at 30 s, a 200 ms gap
+/// on the loop topics during it; 70 s at 1 kHz.
+fn profile() -> Profile {
+    Profile {
+        duration_s: 70.0,
+        manual_pause: Some((30.0, 12.0)),
+        gap: Some((35.0, 35.2)),
+        ..Profile::default()
+    }
+}
+
+struct Fixture {
+    _dir: tempfile::TempDir,
+    bag: PathBuf,
+    truth: Truth,
+    messages: u64,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let bag = dir.path().join("session");
+        let (truth, summary) = write_bag(&bag, &profile(), Default::default()).unwrap();
+        Fixture {
+            _dir: dir,
+            bag,
+            truth,
+            messages: summary.message_count,
+        }
+    })
+}
+
+fn json(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+#[test]
+fn report_json_matches_the_known_session() {
+    let fx = fixture();
+    let out = cpr_bag(&["report", "--json", fx.bag.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out);
+    assert_eq!(r["bag"]["complete"], true);
+    assert_eq!(r["messages"].as_u64().unwrap(), fx.messages);
+    let c = &r["cpr"];
+    assert_eq!(c["compressions"].as_u64().unwrap(), fx.truth.compressions);
+    assert!((f(&c["rate_per_min"]["mean"]) - 102.0).abs() < 0.5);
+    assert_eq!(f(&c["rate_per_min"]["in_guideline_percent"]), 100.0);
+    assert!((f(&c["depth_m"]["mean"]) - 0.053).abs() < 0.0002);
+    assert_eq!(f(&c["depth_m"]["in_guideline_percent"]), 100.0);
+    assert!((f(&c["duty_cycle"]["mean"]) - 0.5).abs() < 0.01);
+    assert!((f(&c["chest_compression_fraction"]) - fx.truth.ccf()).abs() < 0.002);
+    let pauses = c["pauses"].as_array().unwrap();
+    assert_eq!(pauses.len(), fx.truth.pauses.len());
+    for (p, (t, len)) in pauses.iter().zip(&fx.truth.pauses) {
+        assert!((f(&p["t_s"]) - t).abs() < 0.01, "{p} vs {t}");
+        assert!((f(&p["duration_s"]) - len).abs() < 0.01, "{p} vs {len}");
+    }
+    let kinds: Vec<&str> = pauses.iter().map(|p| p["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["ventilation", "paused", "ventilation"]);
+    let long = c["pauses_over_10s"].as_array().unwrap();
+    assert_eq!(long.len(), 1);
+    assert!((f(&long[0]["duration_s"]) - 12.0).abs() < 0.01);
+    assert_eq!(c["ventilation_pauses"]["count"], 2);
+    let k = &r["control"];
+    assert_eq!(k["joints"].as_array().unwrap().len(), 3);
+    assert!((f(&k["latency_s"]["mean"]) - 0.0003).abs() < 1e-6);
+    assert!((f(&k["joints"][0]["saturation_time_s"]) - 0.05).abs() < 0.002);
+    let gaps = k["gaps"].as_array().unwrap();
+    assert!(gaps
+        .iter()
+        .any(|g| g["topic"] == "/cpr/joint_states" && (f(&g["duration_s"]) - 0.201).abs() < 0.002));
+    assert_eq!(k["settling"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn report_text_names_the_long_pause() {
+    let fx = fixture();
+    let out = cpr_bag(&["report", fx.bag.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("1 over 10 s"), "{text}");
+    assert!(text.contains("> 10 s"), "{text}");
+    assert!(text.contains(&format!("compressions:     {}", fx.truth.compressions)));
+}
+
+#[test]
+fn truncated_bag_reports_the_prefix_and_where_it_stopped() {
+    let fx = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let src = std::fs::read_dir(&fx.bag)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let bytes = std::fs::read(&src).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 55 / 100]).unwrap();
+    let out = cpr_bag(&["report", "--json", cut.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8(out.stderr.clone()).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("damaged bag") && stderr.contains("cut.mcap"),
+        "{stderr}"
+    );
+    let r = json(&out);
+    assert_eq!(r["bag"]["complete"], false);
+    assert!(r["bag"]["damage"]["offset"].as_u64().unwrap() > 0);
+    let n = r["cpr"]["compressions"].as_u64().unwrap();
+    let d = f(&r["duration_s"]);
+    // About the first 55 % of the 70 s session, every stroke still measured correctly.
+    assert!(d > 25.0 && d < 50.0, "{d}");
+    assert!(n > 20 && n < fx.truth.compressions, "{n}");
+    assert!((f(&r["cpr"]["depth_m"]["mean"]) - 0.053).abs() < 0.0002);
+    // info says the same.
+    let out = cpr_bag(&["info", "--json", cut.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(json(&out)["damage"]["reason"].is_string());
+    // Text form: the damage is the last line.
+    let out = cpr_bag(&["report", cut.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.lines().last().unwrap().starts_with("DAMAGED:"),
+        "{text}"
+    );
+}
+
+#[test]
+fn plot_writes_png_and_svg() {
+    let fx = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpr_bag(&[
+        "plot",
+        fx.bag.to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for name in ["tracking_error", "depth", "rate", "latency"] {
+        let png = std::fs::read(dir.path().join(format!("{name}.png"))).unwrap();
+        assert!(png.len() > 1000 && png.starts_with(b"\x89PNG"), "{name}");
+        let svg = std::fs::read_to_string(dir.path().join(format!("{name}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.len() > 1000, "{name}");
+    }
+    // The rate figure has one dot per stroke with a rate.
+    let svg = std::fs::read_to_string(dir.path().join("rate.svg")).unwrap();
+    let dots = svg.matches("<circle").count() as u64;
+    assert!(
+        dots + 5 >= fx.truth.compressions && dots <= fx.truth.compressions,
+        "{dots}"
+    );
+}
+
+fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn export_writes_one_csv_per_topic() {
+    let fx = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpr_bag(&[
+        "export",
+        fx.bag.to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--topic",
+        "/cpr/platform_position",
+        "--topic",
+        "/cpr/status",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut files: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["cpr_platform_position.csv", "cpr_status.csv"]);
+    let (h, rows) = read_csv(&dir.path().join("cpr_platform_position.csv"));
+    assert_eq!(
+        h,
+        [
+            "log_time_ns",
+            "publish_time_ns",
+            "header.frame_id",
+            "header.stamp.nanosec",
+            "header.stamp.sec",
+            "point.x",
+            "point.y",
+            "point.z"
+        ]
+    );
+    // 70 s at 1 kHz minus the 200 ms gap.
+    assert_eq!(rows.len(), 70_000 - 200);
+    let zcol = h.iter().position(|c| c == "point.z").unwrap();
+    let zmin = rows
+        .iter()
+        .map(|r| r[zcol].parse::<f64>().unwrap())
+        .fold(f64::MAX, f64::min);
+    assert!((zmin - (-0.128 - 0.053)).abs() < 1e-5, "{zmin}");
+    let (h, rows) = read_csv(&dir.path().join("cpr_status.csv"));
+    assert!(h.contains(&"compressions_done".to_string()) && h.contains(&"phase".to_string()));
+    assert!((rows.len() as i64 - 700).abs() <= 1);
+}
+
+#[test]
+fn info_lists_topics_and_counts() {
+    let fx = fixture();
+    let out = cpr_bag(&["info", "--json", fx.bag.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let i = json(&out);
+    assert_eq!(i["messages"].as_u64().unwrap(), fx.messages);
+    assert!((f(&i["duration_s"]) - 70.0).abs() < 0.01);
+    let topics = i["topics"].as_array().unwrap();
+    assert_eq!(topics.len(), 8);
+    let js = topics
+        .iter()
+        .find(|t| t["name"] == "/cpr/joint_states")
+        .unwrap();
+    assert_eq!(js["type"], "sensor_msgs/msg/JointState");
+    assert_eq!(js["count"], 70_000 - 200);
+    let text = cpr_bag(&["info", fx.bag.to_str().unwrap()]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(
+        text.contains("Topic: /cpr/controller_state") && text.contains("Duration:"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.mcap");
+    std::fs::write(&junk, b"this is not an MCAP file at all, just text\n").unwrap();
+    let missing = dir.path().join("missing");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let before: Vec<_> = std::fs::read_dir(".")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    for cmd in ["info", "report", "plot", "export"] {
+        for p in [&junk, &missing, &empty] {
+            let out = cpr_bag(&[cmd, p.to_str().unwrap()]);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.code(),
+                Some(2),
+                "{cmd} {}: {stderr}",
+                p.display()
+            );
+            assert_eq!(stderr.lines().count(), 1, "{stderr}");
+            assert!(stderr.starts_with("cpr-bag: "), "{stderr}");
+        }
+    }
+    // Nothing was created for bad input (plot and export default to ./cpr-bag-*).
+    let after: Vec<_> = std::fs::read_dir(".")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(before, after);
+    let out = cpr_bag(&["report"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(String::from_utf8_lossy(&out.stderr).lines().count(), 1);
+    let out = cpr_bag(&["frobnicate", "x"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -1,5 +1,5 @@
 //! The launch file: which executables to start, with which arguments, how to tell each is up,
-//! and in which order to stop them. YAML, documented in launch-scripts/README.md.
+//! and in which order to stop them. YAML, documented in the README (section cpr-launch).
 
 use std::collections::BTreeMap;
 use std::fmt;

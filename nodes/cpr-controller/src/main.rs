@@ -29,6 +29,7 @@ use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header, MultiArrayDimension, M
 use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
 use cpr_msgs::{ControllerState, JointSetpoint};
 use cpr_params::{ParamValue, ParameterDeclaration, UndeclaredPolicy};
+use cpr_ros::joints::screw_values;
 use cpr_ros::{
     exit_bad_input, robot_model, robot_parameter_declarations, shutdown_signal, time, Diagnostics,
     Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
@@ -38,7 +39,6 @@ use nalgebra::Vector3;
 use std::time::{Duration, Instant};
 
 const PROGRAM: &str = "cpr-controller";
-const JOINT_NAMES: [&str; 3] = ["screw_1", "screw_2", "screw_3"];
 
 fn spec() -> NodeSpec {
     let mut parameters = robot_parameter_declarations();
@@ -163,28 +163,7 @@ struct Controller {
 
 /// Screw angles, rates and measured torques in screw_1..3 order.
 fn measured(state: &JointState) -> Result<(ScrewState, Vector3<f64>), String> {
-    let pick = |values: &[f64], what: &str| -> Result<Vector3<f64>, String> {
-        let mut out = Vector3::zeros();
-        for (i, wanted) in JOINT_NAMES.iter().enumerate() {
-            let index = if state.name.len() == values.len() {
-                state
-                    .name
-                    .iter()
-                    .position(|n| n == wanted)
-                    .ok_or_else(|| format!("no joint {wanted}"))?
-            } else {
-                i
-            };
-            out[i] = *values
-                .get(index)
-                .ok_or_else(|| format!("{what} has {} entries", values.len()))?;
-        }
-        if out.iter().all(|v| v.is_finite()) {
-            Ok(out)
-        } else {
-            Err(format!("{what} is not finite"))
-        }
-    };
+    let pick = |values: &[f64], what: &str| screw_values(state, values, what).map(Vector3::from);
     let angle = pick(&state.position, "position")?;
     let rate = pick(&state.velocity, "velocity")?;
     let effort = if state.effort.len() >= 3 {

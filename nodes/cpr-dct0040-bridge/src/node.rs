@@ -9,6 +9,7 @@ use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
 use cpr_params::ParamValue;
+use cpr_ros::joints::SCREW_JOINTS;
 use cpr_ros::{
     shutdown_signal, time, Diagnostics, Level, RosNode, StartupError, Status, TopicRole, Wire,
 };
@@ -18,9 +19,6 @@ use ros2_client::RmwRequestId;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// Joint names, in axis order.
-pub const JOINT_NAMES: [&str; 3] = ["screw_1", "screw_2", "screw_3"];
 
 /// How long `~/enable` waits for the drive to reach the requested state.
 const ENABLE_WAIT: Duration = Duration::from_millis(1000);
@@ -32,7 +30,7 @@ pub fn joint_state(sample: &StateSample) -> JointState {
             stamp: time::from_system_time(sample.stamp),
             frame_id: String::new(),
         },
-        name: JOINT_NAMES.iter().map(|n| n.to_string()).collect(),
+        name: SCREW_JOINTS.iter().map(|n| n.to_string()).collect(),
         position: sample.position.to_vec(),
         velocity: sample.velocity.to_vec(),
         effort: sample.effort.to_vec(),

@@ -17,40 +17,6 @@ use cpr_model::RobotModel;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-use std::sync::OnceLock;
-
-const FONT_PATHS: [&str; 4] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-/// Registers a font for plotters once; false when none could be loaded.
-pub fn font_available() -> bool {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    *FONT.get_or_init(|| {
-        let chosen = std::env::var("CPR_DESIGN_FONT").ok();
-        if chosen.as_deref() == Some("none") {
-            return false;
-        }
-        let mut candidates: Vec<String> = chosen.into_iter().collect();
-        candidates.extend(FONT_PATHS.iter().map(|s| s.to_string()));
-        for path in candidates {
-            if let Ok(bytes) = std::fs::read(&path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-                {
-                    return true;
-                }
-            }
-        }
-        eprintln!(
-            "cpr-design: no TrueType font found (set CPR_DESIGN_FONT or install fonts-dejavu-core); figures are drawn without text"
-        );
-        false
-    })
-}
 
 type Res = Result<(), String>;
 
@@ -144,7 +110,7 @@ fn chart<DB: DrawingBackend + 'static>(
 where
     DB::ErrorType: 'static,
 {
-    let text = font_available();
+    let text = cpr_plot::font_available("CPR_DESIGN_FONT", "cpr-design");
     let mut builder = ChartBuilder::on(root);
     builder.margin(15);
     if text {

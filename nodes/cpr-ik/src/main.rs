@@ -18,6 +18,7 @@ use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::Header;
 use cpr_msgs::{JointSetpoint, TaskSetpoint};
 use cpr_params::{ParameterDeclaration, UndeclaredPolicy};
+use cpr_ros::joints::{screw_values, SCREW_JOINTS};
 use cpr_ros::{
     exit_bad_input, robot_model, robot_parameter_declarations, shutdown_signal, Diagnostics, Level,
     NodeSpec, RosNode, StartupError, Status, TopicRole,
@@ -27,7 +28,6 @@ use nalgebra::Vector3;
 use std::time::Duration;
 
 const PROGRAM: &str = "cpr-ik";
-const JOINT_NAMES: [&str; 3] = ["screw_1", "screw_2", "screw_3"];
 
 fn spec() -> NodeSpec {
     let mut parameters = robot_parameter_declarations();
@@ -57,7 +57,7 @@ struct Counters {
 fn joint_setpoint(header: Header, motion: &ScrewMotion) -> JointSetpoint {
     JointSetpoint {
         header,
-        name: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+        name: SCREW_JOINTS.iter().map(|s| s.to_string()).collect(),
         position: motion.angle.iter().copied().collect(),
         velocity: motion.rate.iter().copied().collect(),
         acceleration: motion.acceleration.iter().copied().collect(),
@@ -66,19 +66,9 @@ fn joint_setpoint(header: Header, motion: &ScrewMotion) -> JointSetpoint {
 
 /// Screw angles of a JointState in screw_1..3 order (by name when names are given).
 fn screw_angles(state: &JointState) -> Option<Vector3<f64>> {
-    if state.position.len() < 3 {
-        return None;
-    }
-    let mut angles = Vector3::zeros();
-    for (i, wanted) in JOINT_NAMES.iter().enumerate() {
-        let index = if state.name.len() == state.position.len() {
-            state.name.iter().position(|n| n == wanted)?
-        } else {
-            i
-        };
-        angles[i] = *state.position.get(index)?;
-    }
-    Some(angles)
+    screw_values(state, &state.position, "position")
+        .ok()
+        .map(Vector3::from)
 }
 
 #[tokio::main(flavor = "current_thread")]

@@ -9,6 +9,7 @@
 
 pub mod diagnostics;
 pub mod environment;
+pub mod joints;
 pub mod logging;
 pub mod node;
 pub mod params_bridge;

@@ -18,6 +18,7 @@ use cpr_msgs::std_msgs::{Bool, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolRequest, Trigger, TriggerRequest, TriggerResponse};
 use cpr_msgs::{ControllerState, CprStatus};
 use cpr_params::{ParamValue, ParameterDeclaration, UndeclaredPolicy};
+use cpr_ros::joints::screw_values;
 use cpr_ros::{
     exit_bad_input, robot_model, robot_parameter_declarations, shutdown_signal, time, Diagnostics,
     Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
@@ -30,7 +31,6 @@ use nalgebra::Vector3;
 use std::time::{Duration, Instant};
 
 const PROGRAM: &str = "cpr-supervisor";
-const JOINT_NAMES: [&str; 3] = ["screw_1", "screw_2", "screw_3"];
 
 fn timeout_name(w: Watched) -> String {
     format!("{}_timeout", w.topic())
@@ -148,18 +148,7 @@ fn limits_from(node: &RosNode) -> Limits {
 type Screws = (Vector3<f64>, Vector3<f64>, Option<Vector3<f64>>);
 
 fn screws(state: &JointState) -> Option<Screws> {
-    let pick = |values: &[f64]| -> Option<Vector3<f64>> {
-        let mut out = Vector3::zeros();
-        for (i, wanted) in JOINT_NAMES.iter().enumerate() {
-            let index = if state.name.len() == values.len() {
-                state.name.iter().position(|n| n == wanted)?
-            } else {
-                i
-            };
-            out[i] = *values.get(index)?;
-        }
-        out.iter().all(|v| v.is_finite()).then_some(out)
-    };
+    let pick = |values: &[f64]| screw_values(state, values, "").ok().map(Vector3::from);
     Some((
         pick(&state.position)?,
         pick(&state.velocity)?,

@@ -390,8 +390,21 @@ fn a_killed_recorder_loses_at_most_the_last_second() {
         .expect("killed");
     assert!(!out.status.success());
 
-    let report = rosbag2_mcap::recover(&bag).unwrap_or_else(|e| panic!("recover: {e}"));
-    eprintln!("recover: {report:?}");
+    // The user's way: `cpr-bag recover DIR` (no DDS).
+    let recovered = std::process::Command::new(binary("cpr-bag"))
+        .args(["recover", "--json"])
+        .arg(&bag)
+        .output()
+        .expect("cpr-bag runs");
+    assert!(
+        recovered.status.success(),
+        "cpr-bag recover: {}",
+        String::from_utf8_lossy(&recovered.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&recovered.stdout).expect("recover --json is JSON");
+    eprintln!("recover: {report}");
+    assert!(report["rewritten"].as_u64() >= Some(1), "{report}");
     let (reader, topics) = read_bag(&bag);
     assert!(
         reader.damage().is_none(),

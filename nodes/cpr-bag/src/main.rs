@@ -63,6 +63,16 @@ enum Command {
         #[arg(long = "topic")]
         topics: Vec<String>,
     },
+    /// Rewrites a bag whose recorder died (kill -9, power loss): every complete chunk is
+    /// kept, each file gets its summary, the directory its metadata.yaml. Prints what was
+    /// kept and where the loss started (JSON with --json).
+    Recover {
+        /// Bag directory.
+        bag: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
     /// Republishes the bag onto DDS at the recorded timing (the only command that opens a
     /// DDS participant); `--ros-args ...` at the end go to the player's node. Prints one JSON
     /// line with what was published.
@@ -121,6 +131,7 @@ fn main() -> ExitCode {
         Command::Report { bag, json } => report(&bag, json),
         Command::Plot { bag, out } => plot_cmd(&bag, &out),
         Command::Export { bag, out, topics } => export_cmd(&bag, &out, &topics),
+        Command::Recover { bag, json } => recover(&bag, json),
         Command::Play {
             bag,
             rate,
@@ -147,6 +158,78 @@ fn main() -> ExitCode {
 }
 
 type Outcome = Result<Option<DamageReport>, Failure>;
+
+#[derive(Serialize)]
+struct RecoveredJson {
+    path: String,
+    rewritten: bool,
+    messages_kept: u64,
+    bytes_before: u64,
+    bytes_after: u64,
+    /// Where the readable data ended and why (absent for a complete file).
+    damage: Option<String>,
+    /// Not an MCAP file: left untouched and not listed.
+    skipped: Option<String>,
+}
+
+/// `cpr-bag recover`: [`rosbag2_mcap::recover`], then a line per file (or JSON).
+fn recover(bag: &Path, json: bool) -> Outcome {
+    if !bag.is_dir() {
+        return Err(Failure::BadInput(format!(
+            "{}: not a bag directory",
+            bag.display()
+        )));
+    }
+    let report = rosbag2_mcap::recover(bag).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let files: Vec<RecoveredJson> = report
+        .files
+        .iter()
+        .map(|f| RecoveredJson {
+            path: f.path.display().to_string(),
+            rewritten: f.rewritten,
+            messages_kept: f.messages_kept,
+            bytes_before: f.bytes_before,
+            bytes_after: f.bytes_after,
+            damage: f.damage.as_ref().map(|d| d.to_string()),
+            skipped: f.skipped.clone(),
+        })
+        .collect();
+    if json {
+        print_json(&serde_json::json!({
+            "bag": report.dir.display().to_string(),
+            "messages": report.message_count,
+            "rewritten": report.rewritten(),
+            "metadata_yaml": report.metadata_yaml.display().to_string(),
+            "files": files,
+        }))?;
+    } else {
+        for f in &files {
+            let what = match (&f.skipped, f.rewritten) {
+                (Some(why), _) => format!("skipped ({why})"),
+                (None, true) => format!(
+                    "rewritten: {} messages kept, {} → {} bytes{}",
+                    f.messages_kept,
+                    f.bytes_before,
+                    f.bytes_after,
+                    f.damage
+                        .as_ref()
+                        .map(|d| format!("; lost from {d}"))
+                        .unwrap_or_default()
+                ),
+                (None, false) => format!("complete, {} messages", f.messages_kept),
+            };
+            println!("{}: {what}", f.path);
+        }
+        println!(
+            "{}: {} messages, {} file(s) rewritten, {} written",
+            report.dir.display(),
+            report.message_count,
+            report.rewritten(),
+            report.metadata_yaml.display()
+        );
+    }
+    Ok(None)
+}
 
 /// `cpr-bag play`: [`cpr_recorder::run_play`] with the command line's options.
 fn play(

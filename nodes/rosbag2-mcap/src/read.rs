@@ -82,15 +82,29 @@ impl Registry {
     }
 }
 
-struct SchemaInfo {
-    name: String,
-    definition: String,
+/// Schema id → (type name, ros2msg definition).
+type Schemas = HashMap<u16, (String, String)>;
+
+/// A channel record as the bag's topic: type and definition from its schema (empty if the
+/// schema is unknown), QoS from the channel's `offered_qos_profiles` metadata.
+fn topic_info(channel: mcap::records::Channel, schemas: &Schemas) -> TopicInfo {
+    let (type_name, definition) = schemas.get(&channel.schema_id).cloned().unwrap_or_default();
+    TopicInfo {
+        name: channel.topic,
+        type_name,
+        definition,
+        offered_qos_profiles: channel
+            .metadata
+            .get("offered_qos_profiles")
+            .cloned()
+            .unwrap_or_default(),
+    }
 }
 
 /// Schemas and channels of one file.
 #[derive(Default)]
 struct Channels {
-    schemas: HashMap<u16, SchemaInfo>,
+    schemas: Schemas,
     by_id: Vec<Option<Arc<TopicInfo>>>,
 }
 
@@ -99,31 +113,13 @@ impl Channels {
     fn add(&mut self, opcode: u8, data: &[u8], registry: &mut Registry) -> Result<(), String> {
         match mcap::parse_record(opcode, data) {
             Ok(Record::Schema { header, data }) => {
-                self.schemas.insert(
-                    header.id,
-                    SchemaInfo {
-                        name: header.name,
-                        definition: String::from_utf8_lossy(&data).into_owned(),
-                    },
-                );
+                let definition = String::from_utf8_lossy(&data).into_owned();
+                self.schemas.insert(header.id, (header.name, definition));
                 Ok(())
             }
             Ok(Record::Channel(c)) => {
-                let (type_name, definition) = match self.schemas.get(&c.schema_id) {
-                    Some(s) => (s.name.clone(), s.definition.clone()),
-                    None => (String::new(), String::new()),
-                };
-                let info = TopicInfo {
-                    name: c.topic,
-                    type_name,
-                    definition,
-                    offered_qos_profiles: c
-                        .metadata
-                        .get("offered_qos_profiles")
-                        .cloned()
-                        .unwrap_or_default(),
-                };
                 let id = c.id as usize;
+                let info = topic_info(c, &self.schemas);
                 if self.by_id.len() <= id {
                     self.by_id.resize(id + 1, None);
                 }
@@ -593,7 +589,7 @@ pub(crate) fn read_summary(path: &Path) -> Result<Option<FileSummary>, String> {
     if summary_crc != 0 && crc32(&[&section, &tail[..25]]) != summary_crc {
         return Err("summary section CRC mismatch".into());
     }
-    let mut schemas: HashMap<u16, (String, String)> = HashMap::new();
+    let mut schemas = Schemas::new();
     let mut channels = Vec::new();
     let mut stats = None;
     let mut compressions = BTreeSet::new();
@@ -619,21 +615,8 @@ pub(crate) fn read_summary(path: &Path) -> Result<Option<FileSummary>, String> {
                 schemas.insert(header.id, (header.name, def));
             }
             Record::Channel(c) => {
-                let (type_name, definition) =
-                    schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                channels.push((
-                    c.id,
-                    TopicInfo {
-                        name: c.topic,
-                        type_name,
-                        definition,
-                        offered_qos_profiles: c
-                            .metadata
-                            .get("offered_qos_profiles")
-                            .cloned()
-                            .unwrap_or_default(),
-                    },
-                ));
+                let id = c.id;
+                channels.push((id, topic_info(c, &schemas)));
             }
             Record::Statistics(s) => stats = Some(s),
             Record::ChunkIndex(ci) => {

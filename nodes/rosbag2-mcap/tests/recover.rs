@@ -78,14 +78,7 @@ fn recover_after_a_kill_keeps_every_flushed_message() {
 fn recover_a_split_bag_killed_mid_file() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("split");
-    let mut w = BagWriter::create(
-        &dir,
-        WriterOptions {
-            split_max_duration_ns: Some(1_000_000_000),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let mut w = writer_splitting_every_second(&dir);
     let mut flushed = 0;
     let expected = write_stream(&mut w, 2450, 100, |_, n| flushed = n);
     std::mem::forget(w); // kill -9

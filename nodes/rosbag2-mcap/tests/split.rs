@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use rosbag2_mcap::{bag_info, read_metadata_yaml, BagReader, BagWriter, WriterOptions};
+use rosbag2_mcap::{bag_info, read_metadata_yaml, BagReader, WriterOptions};
 
 fn file_names(dir: &std::path::Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
@@ -134,14 +134,7 @@ fn split_by_duration_starts_a_file_each_second() {
 fn a_killed_writer_leaves_metadata_for_the_finished_files() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("killed");
-    let mut w = BagWriter::create(
-        &dir,
-        WriterOptions {
-            split_max_duration_ns: Some(1_000_000_000),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let mut w = writer_splitting_every_second(&dir);
     let mut flushed = 0;
     let expected = write_stream(&mut w, 2600, 100, |_, n| flushed = n);
     // kill -9: nothing more reaches the file (buffers in this process are lost).

@@ -75,6 +75,18 @@ pub struct Expected {
 /// Writes `n` joint states (1 kHz) and every 4th a torque message to `w`. Publish time is the
 /// stamp; log time is 150 µs later. Calls `after_flush(bytes_written, count)` after each flush
 /// made every `flush_every` messages (0 = never).
+/// A writer that starts a new file every second of log time.
+pub fn writer_splitting_every_second(dir: &Path) -> BagWriter {
+    BagWriter::create(
+        dir,
+        WriterOptions {
+            split_max_duration_ns: Some(1_000_000_000),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
 pub fn write_stream(
     w: &mut BagWriter,
     n: u64,

@@ -121,9 +121,11 @@ fn the_platform_follows_eq33_on_the_simulator() {
         .filter(|s| stamp(s) > t0 + 0.01 && stamp(s) < t0 + 8.0)
     {
         let t = stamp(s) - t0;
+        let off = norm(xyz(&s["position"]), eq33(t));
         assert!(
-            norm(xyz(&s["position"]), eq33(t)) < 2e-4,
-            "setpoint at t = {t:.3}: {:?}",
+            off < 2e-4,
+            "setpoint at t = {t:.3} is {:.3} mm off eq 33: {:?}\n{tail}",
+            off * 1e3,
             xyz(&s["position"])
         );
     }

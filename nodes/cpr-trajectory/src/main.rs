@@ -328,14 +328,13 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
             }
         }
         let now = clock();
+        // The wall-clock instant of `now`, read at once: the setpoint's stamp must be the time
+        // its sample is for, however long this cycle's work is preempted before publishing.
+        let wall_now = time::seconds(&time::now());
         let t = now + lookahead;
         while let Ok(Some((msg, _))) = positions.take() {
             let stamp = time::seconds(&msg.header.stamp);
-            let stamp = if stamp > 0.0 {
-                stamp
-            } else {
-                time::seconds(&time::now())
-            };
+            let stamp = if stamp > 0.0 { stamp } else { wall_now };
             driver.platform_position(stamp, to_vector(&msg.point));
         }
         while let Ok(Some((msg, _))) = controller.take() {
@@ -402,7 +401,7 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
             let _ = set_mode.send_response(id, Wire(SetModeResponse { success, message }));
         }
         if let Some(sample) = driver.tick(t) {
-            let stamp = time::from_seconds(time::seconds(&time::now()) + lookahead);
+            let stamp = time::from_seconds(wall_now + lookahead);
             let p = sample.position;
             let message = TaskSetpoint {
                 header: Header {

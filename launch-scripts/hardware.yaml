@@ -14,6 +14,7 @@ nodes:
     executable: cpr-dct0040-bridge
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 20
   - name: ik
     executable: cpr-ik
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
@@ -22,6 +23,7 @@ nodes:
     executable: cpr-controller
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 20
   - name: trajectory
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "mode:=idle"]
@@ -31,5 +33,6 @@ nodes:
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
+# realtime_priority: the loop's processes run SCHED_FIFO (a warning without CAP_SYS_NICE).
 # The supervisor first, so that the orderly stop does not trip the e-stop.
 stop_order: [supervisor, trajectory, controller, ik, bridge]

@@ -11,14 +11,17 @@ nodes:
     args: [--ros-args, -p, "output:=${record}"]
     ready: {log: " up", timeout: 15}
     stop_timeout: 10
+  # --baud: as the bridge's baud_rate in params/sim.yaml (2 Mbaud, see there).
   - name: dct0040-sim
     executable: dct0040-sim
-    args: [--link, "${run_dir}/dct0040", --params, "${params}", --chest-height, "-0.128"]
+    args: [--link, "${run_dir}/dct0040", --baud, "2000000", --params, "${params}", --chest-height, "-0.128"]
     ready: {file: "${run_dir}/dct0040", timeout: 10}
+    realtime_priority: 20
   - name: bridge
     executable: cpr-dct0040-bridge
     args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 20
   - name: ik
     executable: cpr-ik
     args: [--ros-args, --params-file, "${params}"]
@@ -27,6 +30,7 @@ nodes:
     executable: cpr-controller
     args: [--ros-args, --params-file, "${params}", -p, "kp:=${kp}", -p, "kd:=${kd}"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 20
   - name: trajectory
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${params}", -p, "mode:=${trajectory_mode}", -p, "auto_start:=${auto_start}"]
@@ -36,6 +40,9 @@ nodes:
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${params}"]
     ready: {log: " up", timeout: 15}
+# realtime_priority: the loop's processes (serial link, drive, controller) run SCHED_FIFO
+# so the rest of the set cannot delay a cycle (a warning and the normal scheduler without
+# root or CAP_SYS_NICE).
 # Safe order: no new setpoints, then zero torque, then the link, then the robot.
 # The supervisor first, so that the orderly stop does not trip the e-stop.
 stop_order: [supervisor, trajectory, controller, ik, bridge, dct0040-sim]

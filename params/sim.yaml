@@ -21,7 +21,10 @@
 
 /cpr/cpr_dct0040_bridge:
   ros__parameters:
-    baud_rate: 1000000
+    # The simulated line runs at 2 Mbaud (launch-scripts/sim.yaml passes the same --baud to
+    # dct0040-sim): at 1 Mbaud one cycle's 70 bytes take 720 µs of the 1 ms period, and on a
+    # loaded 2-core host over half the cycles then overran (21 300 in 40 s; 1 060 in 60 s at 2 Mbaud).
+    baud_rate: 2000000
     rate_hz: 1000.0
     torque_limit: 0.5
     command_timeout_cycles: 10    # 3 (the default, as on hardware) trips on DDS jitter of a loaded 2-core sim host

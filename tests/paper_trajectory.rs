@@ -39,6 +39,41 @@ fn lines(out: &std::process::Output) -> Vec<Value> {
         .collect()
 }
 
+fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Uid:"))
+                .map(|l| l.split_whitespace().nth(2) == Some("0"))
+        })
+        .unwrap_or(false)
+}
+
+/// (command name, scheduling policy: 0 normal, 1 FIFO) of the launcher's children that close
+/// the loop: the simulator, the bridge and the controller.
+fn loop_process_policies(launcher: u32) -> Vec<(String, u32)> {
+    let children =
+        std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children"))
+            .unwrap_or_default();
+    children
+        .split_whitespace()
+        .filter_map(|pid| {
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+            let (head, rest) = stat.rsplit_once(')')?;
+            let name = head.split_once('(')?.1.to_string();
+            // Field 41 (policy); `rest` starts at field 3.
+            let policy = rest.split_whitespace().nth(38)?.parse().ok()?;
+            Some((name, policy))
+        })
+        .filter(|(name, _)| {
+            ["dct0040-sim", "cpr-dct0040-br", "cpr-controller"]
+                .iter()
+                .any(|n| name.starts_with(n))
+        })
+        .collect()
+}
+
 #[test]
 fn the_platform_follows_eq33_on_the_simulator() {
     let ns = NetNs::new("paper");
@@ -51,6 +86,7 @@ fn the_platform_follows_eq33_on_the_simulator() {
         ChildGuard::spawn("cpr-probe", c)
     };
     std::thread::sleep(Duration::from_secs(2));
+    let realtime = loop_process_policies(launcher.pid());
     let positions = probe(
         "platform_position",
         "geometry_msgs/msg/PointStamped",
@@ -76,6 +112,16 @@ fn the_platform_follows_eq33_on_the_simulator() {
         String::from_utf8_lossy(&out.stdout)
     );
     let log = String::from_utf8_lossy(&out.stdout).to_string();
+    // The launch file asks for SCHED_FIFO for the loop's processes; as root it is granted.
+    if is_root() {
+        for (name, policy) in &realtime {
+            assert_eq!(*policy, 1, "{name} is not SCHED_FIFO: {realtime:?}");
+        }
+        assert_eq!(realtime.len(), 3, "loop processes found: {realtime:?}");
+    }
+    if let Some(line) = log.lines().find(|l| l.contains("loop over")) {
+        eprintln!("{line}");
+    }
     let tail: Vec<&str> = log
         .lines()
         .filter(|l| !l.contains("stale") && !l.contains("fault cleared"))

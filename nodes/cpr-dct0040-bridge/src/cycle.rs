@@ -17,7 +17,7 @@ use crate::backoff::Backoff;
 use crate::config::BridgeConfig;
 use crate::convert::{counts_to_rad, Unwrapper};
 use crate::link::{open_port, ExchangeError, Exchanger, Port};
-use crate::pacing::next_deadline;
+use crate::pacing::{command_late, next_deadline};
 use crate::safety::{command_use, staleness_limit, StaleTracker, AXES};
 use crate::shared::{lock, Shared, StateSample};
 use crate::stats::Histogram;
@@ -125,6 +125,10 @@ pub struct CycleLoop<P: Port> {
     stale: StaleTracker,
     cycles: u64,
     overruns: u64,
+    /// The last two State replies: (cycle, arrival).
+    state_replies: [Option<(u64, Instant)>; 2],
+    /// Cycles that sent a torque older than the answer to the state two cycles back.
+    late_commands: u64,
     saturated_cycles: u64,
     reconnects: u64,
     disconnects: u64,
@@ -163,6 +167,8 @@ impl<P: Port> CycleLoop<P> {
             stale: StaleTracker::default(),
             cycles: 0,
             overruns: 0,
+            state_replies: [None; 2],
+            late_commands: 0,
             saturated_cycles: 0,
             reconnects: 0,
             disconnects: 0,
@@ -307,6 +313,16 @@ impl<P: Port> CycleLoop<P> {
         }
         // Enabled (or not known yet): command every cycle, which also feeds the watchdog.
         let slot = *lock(&self.shared.command);
+        let two_back = self.cycles.checked_sub(2).and_then(|cycle| {
+            self.state_replies
+                .iter()
+                .flatten()
+                .find(|(n, _)| *n == cycle)
+                .map(|(_, at)| *at)
+        });
+        if command_late(two_back, slot.received) {
+            self.late_commands += 1;
+        }
         let age = slot.received.map(|t| now.saturating_duration_since(t));
         let limit = staleness_limit(self.config.command_timeout_cycles, self.config.rate_hz);
         let (used, clamped) = command_use(
@@ -406,6 +422,7 @@ impl<P: Port> CycleLoop<P> {
                 }
                 *lock(&self.shared.state) = Some(sample);
                 self.shared.state_ready.notify_one();
+                self.state_replies = [Some((self.cycles, Instant::now())), self.state_replies[0]];
                 self.window_states += 1;
             }
             Reply::Ack { .. } => {
@@ -478,6 +495,7 @@ impl<P: Port> CycleLoop<P> {
             r.last_nack = self.last_nack;
             r.cycles = self.cycles;
             r.overruns = self.overruns;
+            r.late_commands = self.late_commands;
             r.saturated_cycles = self.saturated_cycles;
             r.stale_episodes = self.stale.episodes;
             r.stale_now = self.stale.is_stale();

@@ -5,6 +5,7 @@
 use crate::config::BridgeConfig;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
+use crate::stats::{LoopLatency, Percentiles};
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
@@ -90,6 +91,8 @@ pub async fn run(
     poll_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
 
     let mut counters = CommandCounters::default();
+    let mut latency = LoopLatency::default();
+    let started = Instant::now();
     let mut pending: Vec<PendingEnable> = Vec::new();
     let mut reporter = Reporter::new(config.clone());
     let mut last_event_publish = Instant::now()
@@ -103,12 +106,15 @@ pub async fn run(
             _ = shared.state_ready.notified() => {
                 let sample = *lock(&shared.state);
                 if let Some(sample) = sample {
-                    let _ = joint_states.publish(joint_state(&sample));
+                    let message = joint_state(&sample);
+                    latency.state_published(Instant::now());
+                    let _ = joint_states.publish(message);
                 }
             }
             Some(received) = effort_stream.next() => {
                 if let Ok((msg, _)) = received {
                     let now = Instant::now();
+                    latency.command_arrived(now);
                     match validate_command(&msg.data) {
                         Ok(torques) => {
                             *lock(&shared.command) = CommandSlot { torques, received: Some(now), rejected: false };
@@ -191,6 +197,8 @@ pub async fn run(
             _ = diag_tick.tick() => {
                 last_event_publish = Instant::now();
                 event_due = false;
+                reporter.loop_latency = latency.take_window();
+                reporter.loop_latency_total = latency.total();
                 let statuses = reporter.statuses(&shared, &counters);
                 reporter.log_changes(&log, &statuses);
                 diagnostics.publish(&statuses);
@@ -202,11 +210,30 @@ pub async fn run(
                 }
             }
             _ = &mut shutdown => {
+                let r = *lock(&shared.report);
+                log.info(&loop_summary(started.elapsed(), &latency.total(), &r));
                 log.info("shutting down: zero torque, drive disabled");
                 return Ok(());
             }
         }
     }
+}
+
+/// One line on the loop over the run: the latency from publishing a joint state to the
+/// arrival of the torque computed from it, and the missed cycles (late torques, overruns).
+fn loop_summary(run: Duration, latency: &Percentiles, r: &LinkReport) -> String {
+    format!(
+        "loop over {:.1} s: latency joint state → effort command p50 {} µs, p99 {} µs, max {} µs ({} samples); {} cycles, {} with a late torque, {} overruns, {} timeouts",
+        run.as_secs_f64(),
+        latency.p50_us,
+        latency.p99_us,
+        latency.max_us,
+        latency.count,
+        r.cycles,
+        r.late_commands,
+        r.overruns,
+        r.timeouts
+    )
 }
 
 fn drive_summary(report: &LinkReport, last_error: &str) -> String {
@@ -235,6 +262,9 @@ fn drive_summary(report: &LinkReport, last_error: &str) -> String {
 /// Builds the /diagnostics statuses from the shared report and remembers what it said.
 struct Reporter {
     config: BridgeConfig,
+    /// Loop latency over the last diagnostics period and since the start.
+    loop_latency: Percentiles,
+    loop_latency_total: Percentiles,
     previous: LinkReport,
     previous_rejected: u64,
     last_logged: [Option<(Level, Instant)>; 3],
@@ -244,6 +274,8 @@ impl Reporter {
     fn new(config: BridgeConfig) -> Self {
         Reporter {
             config,
+            loop_latency: Percentiles::default(),
+            loop_latency_total: Percentiles::default(),
             previous: LinkReport::default(),
             previous_rejected: 0,
             last_logged: [None, None, None],
@@ -360,6 +392,11 @@ impl Reporter {
                 format!("{:.1}", limit.as_secs_f64() * 1e3),
             )
             .value("commands_received", counters.received)
+            .value("loop_latency_us_p50", self.loop_latency.p50_us)
+            .value("loop_latency_us_p99", self.loop_latency.p99_us)
+            .value("loop_latency_us_max", self.loop_latency.max_us)
+            .value("loop_latency_total_us_p99", self.loop_latency_total.p99_us)
+            .value("late_torque_cycles", r.late_commands)
             .value("rejected", counters.rejected)
             .value("stale_episodes", r.stale_episodes)
             .value("stale", r.stale_now || age.is_some_and(|a| a > limit))

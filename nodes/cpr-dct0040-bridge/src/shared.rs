@@ -70,6 +70,9 @@ pub struct LinkReport {
     pub bad_replies: u64,
     pub cycles: u64,
     pub overruns: u64,
+    /// Cycles that sent an older torque because the controller's answer to the state two
+    /// cycles back had not arrived (missed control cycles).
+    pub late_commands: u64,
     /// Cycles whose torque was saturated.
     pub saturated_cycles: u64,
     pub stale_episodes: u64,

@@ -89,9 +89,82 @@ impl Histogram {
     }
 }
 
+/// The loop's latency as the issue defines it: from publishing a joint state to the first
+/// effort command that arrives after it (the one computed from it), over the last window and
+/// since the start. Instants come from the caller; nothing here reads a clock.
+pub struct LoopLatency {
+    pending: Option<std::time::Instant>,
+    window: Histogram,
+    total: Histogram,
+}
+
+impl Default for LoopLatency {
+    fn default() -> Self {
+        LoopLatency {
+            pending: None,
+            window: Histogram::new(),
+            total: Histogram::new(),
+        }
+    }
+}
+
+impl LoopLatency {
+    /// A joint state was published at `at` (a state left unanswered is superseded).
+    pub fn state_published(&mut self, at: std::time::Instant) {
+        self.pending = Some(at);
+    }
+
+    /// An effort command arrived at `at`: the answer to the pending state, if any.
+    pub fn command_arrived(&mut self, at: std::time::Instant) {
+        if let Some(published) = self.pending.take() {
+            let us = at.saturating_duration_since(published).as_micros();
+            let us = u32::try_from(us).unwrap_or(u32::MAX);
+            self.window.record(us);
+            self.total.record(us);
+        }
+    }
+
+    /// Percentiles of the window, which then starts again.
+    pub fn take_window(&mut self) -> Percentiles {
+        let p = self.window.percentiles();
+        self.window.clear();
+        p
+    }
+
+    /// Percentiles since the start.
+    pub fn total(&self) -> Percentiles {
+        self.total.percentiles()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn loop_latency_pairs_each_state_with_the_first_command_after_it() {
+        let t0 = Instant::now();
+        let us = |n| t0 + Duration::from_micros(n);
+        let mut l = LoopLatency::default();
+        // A command before any state answers nothing.
+        l.command_arrived(us(10));
+        assert_eq!(l.total().count, 0);
+        l.state_published(us(100));
+        l.command_arrived(us(500));
+        // A second command for the same state (e.g. the controller's watchdog) is not a sample.
+        l.command_arrived(us(700));
+        // A state superseded before its answer: the answer is timed from the newer one.
+        l.state_published(us(1100));
+        l.state_published(us(2100));
+        l.command_arrived(us(2900));
+        let total = l.total();
+        assert_eq!(total.count, 2);
+        assert_eq!((total.p50_us, total.max_us), (400, 800));
+        assert_eq!(l.take_window().count, 2);
+        assert_eq!(l.take_window().count, 0);
+        assert_eq!(l.total().count, 2);
+    }
 
     #[test]
     fn percentiles_of_a_known_set() {

@@ -29,6 +29,9 @@ pub struct NodeEntry {
     pub restart: bool,
     /// How long to wait for it to exit after SIGINT before SIGKILL.
     pub stop_timeout: Duration,
+    /// SCHED_FIFO priority (1..=99) for the whole process, all its threads included; 0 keeps
+    /// the normal scheduler. Refused (no CAP_SYS_NICE) → a warning, and the node runs anyway.
+    pub realtime_priority: u8,
 }
 
 /// A parsed launch file.
@@ -179,6 +182,23 @@ impl LaunchFile {
                 v => seconds(v)
                     .ok_or_else(|| err(&key, "stop_timeout must be seconds ≥ 0".into()))?,
             };
+            let realtime_priority = match &entry["realtime_priority"] {
+                Yaml::BadValue => 0,
+                Yaml::Integer(p) if (0..=99).contains(p) => *p as u8,
+                Yaml::String(text) => {
+                    let value = sub(&key, text)?;
+                    match value.trim().parse::<u8>() {
+                        Ok(p) if p <= 99 => p,
+                        _ => {
+                            return Err(err(
+                                &key,
+                                format!("realtime_priority '{value}' must be 0..=99"),
+                            ))
+                        }
+                    }
+                }
+                _ => return Err(err(&key, "realtime_priority must be 0..=99".into())),
+            };
             if nodes.iter().any(|n: &NodeEntry| n.name == name) {
                 return Err(err(&key, "duplicate node name".into()));
             }
@@ -190,6 +210,7 @@ impl LaunchFile {
                 ready_timeout,
                 restart,
                 stop_timeout,
+                realtime_priority,
             });
         }
         if nodes.is_empty() {
@@ -278,6 +299,7 @@ nodes:
     args: [--mode, "${mode}"]
     ready: {log: " up"}
     restart: true
+    realtime_priority: 20
 stop_order: [trajectory]
 "#;
         let f = LaunchFile::parse(text, "t.yaml", &vars()).unwrap();
@@ -289,6 +311,10 @@ stop_order: [trajectory]
         assert_eq!(f.nodes[0].ready_timeout, Duration::from_secs(5));
         assert_eq!(f.nodes[1].ready, Readiness::LogContains(" up".into()));
         assert!(f.nodes[1].restart && !f.nodes[0].restart);
+        assert_eq!(
+            (f.nodes[0].realtime_priority, f.nodes[1].realtime_priority),
+            (0, 20)
+        );
         assert_eq!(f.stopping_sequence(), ["trajectory", "sim"]);
     }
 
@@ -310,6 +336,10 @@ stop_order: [trajectory]
                 "duplicate",
             ),
             ("nodes: [", "yaml"),
+            (
+                "nodes:\n  - name: a\n    executable: x\n    realtime_priority: 100",
+                "realtime_priority",
+            ),
         ];
         for (text, expected) in cases {
             let e = LaunchFile::parse(text, "bad.yaml", &vars())

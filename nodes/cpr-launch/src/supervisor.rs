@@ -64,17 +64,41 @@ fn spawn(entry: &NodeEntry, lines: &mpsc::Sender<Line>) -> Result<Child, String>
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
-    // If the launcher dies, its nodes get SIGINT and stop in their own safe way.
-    // SAFETY: prctl is async-signal-safe; called between fork and exec.
+    // If the launcher dies, its nodes get SIGINT and stop in their own safe way. A real-time
+    // entry gets SCHED_FIFO before exec, so every thread the node starts inherits it; a
+    // refusal is detected after the spawn (below) and only warned about.
+    let priority = i32::from(entry.realtime_priority);
+    // SAFETY: prctl and sched_setscheduler are async-signal-safe; called between fork and exec
+    // on a valid sched_param.
     unsafe {
-        command.pre_exec(|| {
+        command.pre_exec(move || {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGINT);
+            if priority > 0 {
+                let param = libc::sched_param {
+                    sched_priority: priority,
+                };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+            }
             Ok(())
         });
     }
     let mut child = command
         .spawn()
         .map_err(|e| format!("cannot start {} ({}): {e}", entry.name, entry.executable))?;
+    if priority > 0 {
+        let pid = i32::try_from(child.id()).unwrap_or(0);
+        // SAFETY: sched_getscheduler only reads the policy of the given process.
+        let policy = unsafe { libc::sched_getscheduler(pid) };
+        if policy != libc::SCHED_FIFO {
+            let _ = lines.send(Line {
+                node: "cpr-launch".into(),
+                text: format!(
+                    "warning: {}: SCHED_FIFO {priority} refused (needs root or CAP_SYS_NICE); it runs with the normal scheduler",
+                    entry.name
+                ),
+            });
+        }
+    }
     for (stream, is_err) in [
         (
             child

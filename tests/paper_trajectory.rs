@@ -53,9 +53,8 @@ fn is_root() -> bool {
 /// (command name, scheduling policy: 0 normal, 1 FIFO) of the launcher's children that close
 /// the loop: the simulator, the bridge and the controller.
 fn loop_process_policies(launcher: u32) -> Vec<(String, u32)> {
-    let children =
-        std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children"))
-            .unwrap_or_default();
+    let children = std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children"))
+        .unwrap_or_default();
     children
         .split_whitespace()
         .filter_map(|pid| {

@@ -92,20 +92,11 @@ impl Histogram {
 /// The loop's latency as the issue defines it: from publishing a joint state to the first
 /// effort command that arrives after it (the one computed from it), over the last window and
 /// since the start. Instants come from the caller; nothing here reads a clock.
+#[derive(Default)]
 pub struct LoopLatency {
     pending: Option<std::time::Instant>,
     window: Histogram,
     total: Histogram,
-}
-
-impl Default for LoopLatency {
-    fn default() -> Self {
-        LoopLatency {
-            pending: None,
-            window: Histogram::new(),
-            total: Histogram::new(),
-        }
-    }
 }
 
 impl LoopLatency {

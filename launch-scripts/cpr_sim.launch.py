@@ -49,7 +49,7 @@ def generate_launch_description():
             name="cpr-recorder",
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
-        node("dct0040-sim", "--link", link, "--params", params, "--chest-height", "-0.128"),
+        node("dct0040-sim", "--link", link, "--baud", "2000000", "--params", params, "--chest-height", "-0.128"),
         # The link appears within a second; the nodes retry the port anyway.
         TimerAction(period=1.0, actions=[
             node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link]),

@@ -1,6 +1,7 @@
 # The whole stack on the simulated DCT0040; `cpr-launch sim` runs this file.
 # Variables: ${run_dir} (a fresh directory of this run), ${params} (the parameter file),
-# ${trajectory_mode}, ${auto_start}, ${kp}, ${kd} (from --mode), ${mode}.
+# ${trajectory_mode}, ${auto_start}, ${kp}, ${kd}, ${chest_height} (from --mode: -0.128, or
+# off for the paper's free-motion trajectory), ${mode}.
 # ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
   # The recorder (issue 6), only with `--record DIR`: started first, so the bag holds the
@@ -14,7 +15,7 @@ nodes:
   # --baud: as the bridge's baud_rate in params/sim.yaml (2 Mbaud, see there).
   - name: dct0040-sim
     executable: dct0040-sim
-    args: [--link, "${run_dir}/dct0040", --baud, "2000000", --params, "${params}", --chest-height, "-0.128"]
+    args: [--link, "${run_dir}/dct0040", --baud, "2000000", --params, "${params}", --chest-height, "${chest_height}"]
     ready: {file: "${run_dir}/dct0040", timeout: 10}
     realtime_priority: 20
   - name: bridge

@@ -1,9 +1,10 @@
 //! The main job in its paper form: `cpr-launch sim --mode paper-trajectory` runs the whole
 //! stack on the simulator (plant = model) and the platform (FK of the measured joints, as
 //! /cpr/platform_position) follows eq 33 after the approach (Fig. 9 settles in ≈ 0.3 s):
-//! median error < 0.1 mm after 1 s and ≥ 95 % of the samples < 1 mm after 0.3 s.
+//! p99 error < 0.1 mm after 1 s (median < 0.02 mm) and ≥ 99.5 % of the samples < 1 mm after
+//! 0.3 s. The chest is off in this mode (the paper's free motion).
 
-use cpr_integration_tests::{binary, ChildGuard, NetNs};
+use cpr_integration_tests::{binary, ChildGuard, NetNs, Stack};
 use cpr_model::trajectory::paper::paper_trajectory;
 use serde_json::Value;
 use std::f64::consts::PI;
@@ -73,6 +74,97 @@ fn loop_process_policies(launcher: u32) -> Vec<(String, u32)> {
         .collect()
 }
 
+/// The platform's distance from eq 33 ((t, error) for 0.3 s ≤ t ≤ 8 s after eq 33's t = 0),
+/// after checking that the setpoints are eq 33 itself from t = 0 on.
+fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
+    // t = 0 of eq 33: near the first setpoint at p(0) moving at eq 33's speed (0.03π m/s);
+    // then, from the phase of the setpoints over the next second (πt = atan2(−x, y)), exactly.
+    let candidate = setpoints
+        .iter()
+        .find(|s| {
+            norm(xyz(&s["position"]), eq33(0.0)) < 5e-4
+                && norm(xyz(&s["velocity"]), [0.0; 3]) > 0.05
+        })
+        .map(stamp)
+        .expect("eq 33 never started");
+    let mut offsets: Vec<f64> = setpoints
+        .iter()
+        .filter(|s| (candidate + 0.5..candidate + 1.5).contains(&stamp(s)))
+        .map(|s| {
+            let p = xyz(&s["position"]);
+            let approx = stamp(s) - candidate;
+            let phase = (-p[0]).atan2(p[1]) / PI;
+            let t = phase + 2.0 * ((approx - phase) / 2.0).round();
+            stamp(s) - t
+        })
+        .collect();
+    assert!(offsets.len() > 500, "too few setpoints after the start");
+    offsets.sort_by(f64::total_cmp);
+    let t0 = offsets[offsets.len() / 2];
+    assert!((t0 - candidate).abs() < 0.5, "t0 {t0} far from {candidate}");
+    // From then on the setpoints are eq 33 itself.
+    // (Up to 8 s: at the end of the run the launcher stops the trajectory node, which then
+    // slows down along the path.)
+    for s in setpoints
+        .iter()
+        .filter(|s| stamp(s) > t0 + 0.01 && stamp(s) < t0 + 8.0)
+    {
+        let t = stamp(s) - t0;
+        let off = norm(xyz(&s["position"]), eq33(t));
+        assert!(
+            off < 2e-4,
+            "setpoint at t = {t:.3} is {:.3} mm off eq 33: {:?}",
+            off * 1e3,
+            xyz(&s["position"])
+        );
+    }
+    let errors: Vec<(f64, f64)> = positions
+        .iter()
+        .map(|p| (stamp(p) - t0, xyz(&p["point"])))
+        .filter(|(t, _)| (0.3..=8.0).contains(t))
+        .map(|(t, p)| (t, norm(p, eq33(t))))
+        .collect();
+    assert!(
+        errors.len() > 3000,
+        "only {} positions during eq 33",
+        errors.len()
+    );
+    errors
+}
+
+/// Error statistics (m) of eq 33 tracking.
+#[derive(Debug)]
+struct Summary {
+    median_after_1: f64,
+    p99_after_1: f64,
+    max_after_1: f64,
+    max_after_03: f64,
+    /// Fraction of the samples from 0.3 s on within 1 mm.
+    within_1mm_after_03: f64,
+}
+
+fn summary(errors: &[(f64, f64)]) -> Summary {
+    let mut after_1: Vec<f64> = errors.iter().filter(|e| e.0 >= 1.0).map(|e| e.1).collect();
+    after_1.sort_by(f64::total_cmp);
+    let s = Summary {
+        median_after_1: after_1[after_1.len() / 2],
+        p99_after_1: after_1[after_1.len() * 99 / 100],
+        max_after_1: after_1.last().copied().unwrap_or(f64::NAN),
+        max_after_03: errors.iter().map(|e| e.1).fold(0.0, f64::max),
+        within_1mm_after_03: errors.iter().filter(|e| e.1 < 1e-3).count() as f64
+            / errors.len() as f64,
+    };
+    eprintln!(
+        "eq 33 error after 1 s: median {:.4} mm, p99 {:.4} mm, max {:.4} mm; after 0.3 s: max {:.4} mm, {:.2} % within 1 mm",
+        s.median_after_1 * 1e3,
+        s.p99_after_1 * 1e3,
+        s.max_after_1 * 1e3,
+        s.max_after_03 * 1e3,
+        s.within_1mm_after_03 * 100.0
+    );
+    s
+}
+
 #[test]
 fn the_platform_follows_eq33_on_the_simulator() {
     let ns = NetNs::new("paper");
@@ -133,99 +225,57 @@ fn the_platform_follows_eq33_on_the_simulator() {
         setpoints.len()
     );
 
-    // t = 0 of eq 33: near the first setpoint at p(0) moving at eq 33's speed (0.03π m/s);
-    // then, from the phase of the setpoints over the next second (πt = atan2(−x, y)), exactly.
-    let candidate = setpoints
-        .iter()
-        .find(|s| {
-            norm(xyz(&s["position"]), eq33(0.0)) < 5e-4
-                && norm(xyz(&s["velocity"]), [0.0; 3]) > 0.05
-        })
-        .map(stamp)
-        .expect("eq 33 never started");
-    let mut offsets: Vec<f64> = setpoints
-        .iter()
-        .filter(|s| (candidate + 0.5..candidate + 1.5).contains(&stamp(s)))
-        .map(|s| {
-            let p = xyz(&s["position"]);
-            let approx = stamp(s) - candidate;
-            let phase = (-p[0]).atan2(p[1]) / PI;
-            let t = phase + 2.0 * ((approx - phase) / 2.0).round();
-            stamp(s) - t
-        })
-        .collect();
-    assert!(offsets.len() > 500, "too few setpoints after the start");
-    offsets.sort_by(f64::total_cmp);
-    let t0 = offsets[offsets.len() / 2];
-    assert!((t0 - candidate).abs() < 0.5, "t0 {t0} far from {candidate}");
-    // From then on the setpoints are eq 33 itself.
-    // (Up to 8 s: at the end of the run the launcher stops the trajectory node, which then
-    // slows down along the path.)
-    for s in setpoints
-        .iter()
-        .filter(|s| stamp(s) > t0 + 0.01 && stamp(s) < t0 + 8.0)
-    {
-        let t = stamp(s) - t0;
-        let off = norm(xyz(&s["position"]), eq33(t));
-        assert!(
-            off < 2e-4,
-            "setpoint at t = {t:.3} is {:.3} mm off eq 33: {:?}\n{tail}",
-            off * 1e3,
-            xyz(&s["position"])
+    let s = summary(&eq33_errors(&positions, &setpoints));
+    // The bounds (< 1 mm from 0.3 s, < 0.1 mm from 1 s) hold for the typical sample
+    // with a wide margin (median ≈ 0.005 mm, p99 ≈ 0.02 mm after 1 s). A late cycle on this
+    // 2-core machine (a joint-state gap of a few ms, the drive holding the last torque) still
+    // costs up to ≈ 0.2 mm for a moment, and a rare stall over the bridge's 10-cycle limit
+    // (zero torque, the screws lock) about 1 mm: those few samples are allowed, no more.
+    assert!(s.median_after_1 < 2e-5, "{s:?}");
+    assert!(s.p99_after_1 < 1e-4, "{s:?}");
+    assert!(s.within_1mm_after_03 >= 0.995, "{s:?}");
+}
+
+/// ±20 % mass mismatch (platform, nuts and legs heavier or lighter in the plant than in the
+/// controller's model), the rest of the stack as `cpr-launch sim --mode paper-trajectory`:
+/// the disturbance observer takes up the wrong feed-forward and the error stays bounded.
+#[test]
+fn eq33_with_20_percent_mass_mismatch_stays_bounded() {
+    for factor in [1.2, 0.8] {
+        let spec = format!("platform_mass={factor},nut_mass={factor},leg_mass={factor}");
+        let mut stack = Stack::start("paper-mismatch", &["--mismatch", &spec], &[]);
+        stack.start_node(
+            "trajectory",
+            "cpr-trajectory",
+            &["-p", "mode:=paper-trajectory", "-p", "auto_start:=true"],
         );
+        let probe = |topic: &str, kind: &str| {
+            let mut c = stack.ns.command(binary("cpr-probe"));
+            c.args(["echo", topic, kind, "--count", "10000", "--timeout", "13"]);
+            ChildGuard::spawn("cpr-probe", c)
+        };
+        let positions = probe("platform_position", "geometry_msgs/msg/PointStamped");
+        let setpoints = probe("task_setpoint", "cpr_msgs/msg/TaskSetpoint");
+        let positions = lines(
+            &positions
+                .wait_with_timeout(Duration::from_secs(20))
+                .expect("positions"),
+        );
+        let setpoints = lines(
+            &setpoints
+                .wait_with_timeout(Duration::from_secs(20))
+                .expect("setpoints"),
+        );
+        let log = stack.stop_and_collect_logs();
+        assert!(
+            positions.len() > 5000 && setpoints.len() > 5000,
+            "{} positions, {} setpoints\n{log}",
+            positions.len(),
+            setpoints.len()
+        );
+        eprintln!("mass × {factor}:");
+        let s = summary(&eq33_errors(&positions, &setpoints));
+        assert!(s.p99_after_1 < 2e-4, "mass × {factor}: {s:?}");
+        assert!(s.max_after_03 < 2e-3, "mass × {factor}: {s:?}");
     }
-    let mut errors: Vec<(f64, f64)> = Vec::new();
-    let mut worst_after_03 = 0.0f64;
-    let mut worst_after_1 = 0.0f64;
-    let mut checked = 0;
-    for p in &positions {
-        let t = stamp(p) - t0;
-        if !(0.3..=8.0).contains(&t) {
-            continue;
-        }
-        let e = norm(xyz(&p["point"]), eq33(t));
-        errors.push((t, e));
-        worst_after_03 = worst_after_03.max(e);
-        if t >= 1.0 {
-            worst_after_1 = worst_after_1.max(e);
-        }
-        checked += 1;
-    }
-    assert!(checked > 3000, "only {checked} positions during eq 33");
-    let mut sorted: Vec<f64> = errors.iter().map(|e| e.1).collect();
-    sorted.sort_by(f64::total_cmp);
-    let worst_at = errors
-        .iter()
-        .fold((0.0, 0.0), |w, e| if e.1 > w.1 { *e } else { w });
-    eprintln!(
-        "eq 33 error: median {:.4} mm, p99 {:.4} mm, worst {:.4} mm at t = {:.3} s",
-        sorted[sorted.len() / 2] * 1e3,
-        sorted[sorted.len() * 99 / 100] * 1e3,
-        worst_at.1 * 1e3,
-        worst_at.0
-    );
-    eprintln!(
-        "eq 33 tracking: max error {:.4} mm after 0.3 s, {:.4} mm after 1 s",
-        worst_after_03 * 1e3,
-        worst_after_1 * 1e3
-    );
-    // What holds on this 2-core machine: the typical error is the paper's (median < 0.1 mm
-    // after 1 s, ≥ 95 % of samples < 1 mm after 0.3 s). The bound on the *maximum*
-    // does not hold yet: a late cycle lets the bridge's 3-cycle staleness rule zero the torque,
-    // the screws lock while the setpoint moves on, and the paper's soft gains take ≈ 0.3 s to
-    // catch up (p99 ≈ 1.5–3 mm). See the README ("What is not done").
-    let mut after_1: Vec<f64> = errors.iter().filter(|e| e.0 >= 1.0).map(|e| e.1).collect();
-    after_1.sort_by(f64::total_cmp);
-    let median_after_1 = after_1[after_1.len() / 2];
-    let within_1mm = errors.iter().filter(|e| e.1 < 1e-3).count();
-    assert!(
-        median_after_1 < 1e-4,
-        "median error {:.4} mm after 1 s",
-        median_after_1 * 1e3
-    );
-    assert!(
-        within_1mm * 100 >= errors.len() * 95,
-        "only {within_1mm} of {} samples within 1 mm after 0.3 s",
-        errors.len()
-    );
 }

@@ -252,9 +252,12 @@ impl Stack {
             drive_host,
         };
         let mut sim = stack.drive_ns().command(binary("dct0040-sim"));
+        // The line rate of params/sim.yaml's bridge (and launch-scripts/sim.yaml's simulator).
         sim.args([
             "--link",
             &link.display().to_string(),
+            "--baud",
+            "2000000",
             "--params",
             &params,
             "--control",

@@ -20,6 +20,8 @@ const PROGRAM: &str = "cpr-launch";
 /// The launch file of `cpr-launch sim`.
 const SIM_LAUNCH: &str = include_str!("../../../launch-scripts/sim.yaml");
 /// The parameters `cpr-launch sim` uses when no `--params` is given.
+/// Where the simulated chest is, m in cpr_base (for `cpr` and `idle`).
+const SIM_CHEST_HEIGHT: &str = "-0.128";
 const SIM_PARAMS: &str = include_str!("../../../params/sim.yaml");
 
 #[derive(Parser, Debug)]
@@ -109,12 +111,20 @@ fn main() {
             };
             // Against the chest the paper's PD (K_P = 625, K_D = 50 on the tiny joint inertia
             // of eq 24) is far too soft: the cpr mode uses ω_n = 100 rad/s with the
-            // disturbance observer; eq 33 runs with the paper's gains.
-            let (trajectory_mode, auto_start, kp, kd) = match mode.as_str() {
-                "cpr" => (compression_mode(&params_path), "true", "10000.0", "200.0"),
-                "paper-trajectory" => ("paper-trajectory", "true", "625.0", "50.0"),
-                _ => ("idle", "false", "625.0", "50.0"),
+            // disturbance observer; eq 33 runs with the paper's gains, in free motion as in the
+            // paper (its lowest point, z = −130 mm, would touch the chest at −128 mm).
+            let (trajectory_mode, auto_start, kp, kd, chest_height) = match mode.as_str() {
+                "cpr" => (
+                    compression_mode(&params_path),
+                    "true",
+                    "10000.0",
+                    "200.0",
+                    SIM_CHEST_HEIGHT,
+                ),
+                "paper-trajectory" => ("paper-trajectory", "true", "625.0", "50.0", "off"),
+                _ => ("idle", "false", "625.0", "50.0", SIM_CHEST_HEIGHT),
             };
+            variables.insert("chest_height".into(), chest_height.into());
             variables.insert("kp".into(), kp.into());
             variables.insert("kd".into(), kd.into());
             variables.insert("mode".into(), mode.clone());

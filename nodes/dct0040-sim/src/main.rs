@@ -49,9 +49,9 @@ struct Cli {
     /// Unix control socket (one-line commands: state, fault SPEC, disconnect DUR, estop on|off, chest Z|off, quit).
     #[arg(long, value_name = "PATH")]
     control: Option<PathBuf>,
-    /// Human-chest contact height, m in cpr_base (e.g. -0.135). Default: no chest.
-    #[arg(long, value_name = "Z", allow_hyphen_values = true)]
-    chest_height: Option<f64>,
+    /// Human-chest contact height, m in cpr_base (e.g. -0.135), or `off`. Default: no chest.
+    #[arg(long, value_name = "Z|off", allow_hyphen_values = true)]
+    chest_height: Option<String>,
     /// Plant − model mismatch: platform_mass=F,nut_mass=F,leg_mass=F (factors), payload_kg=KG, viscous_friction=N·m·s/rad, coulomb_friction=N·m.
     #[arg(long, value_name = "SPEC")]
     mismatch: Vec<String>,
@@ -193,7 +193,15 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
         None => None,
     };
     let model = RobotModel::new(settings.params).map_err(|e| format!("--params: {e}"))?;
-    let chest = match cli.chest_height {
+    let chest_height = match cli.chest_height.as_deref() {
+        None | Some("off") => None,
+        Some(text) => Some(
+            text.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--chest-height {text}: not a number (m) or 'off'"))?,
+        ),
+    };
+    let chest = match chest_height {
         Some(z) if !z.is_finite() => return Err(format!("--chest-height {z}: not finite")),
         Some(z) if z >= 0.0 || z < -model.params.geometry.leg_length * 2.0 => {
             return Err(format!(

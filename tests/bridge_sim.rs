@@ -258,7 +258,7 @@ fn joint_states_flow_at_about_1khz_at_the_default_baud() {
         serde_json::json!(["screw_1", "screw_2", "screw_3"])
     );
     assert_eq!(last["frame_id"], "");
-    // Stamped with the time the reply arrived: close to the receiver's clock, increasing.
+    // Stamped with the time the drive sampled it: close to the receiver's clock, increasing.
     let lag = num(&last["wall"]) - num(&last["stamp"]);
     assert!((0.0..0.05).contains(&lag), "stamp lag {lag}");
     let stamps: Vec<f64> = states.iter().map(|j| num(&j["stamp"])).collect();
@@ -311,6 +311,34 @@ fn joint_states_flow_at_about_1khz_at_the_default_baud() {
     assert_eq!(
         state["watchdog_timeout_us"], 5000,
         "drive watchdog configured: {state}"
+    );
+}
+
+/// A reply that arrives late (here every reply 0.8 ms late, by the simulator's fault
+/// injection) keeps the time of its measurement: the joint state's stamp is when the drive
+/// sampled it (the request on the wire), not when the reply came in, so the controller does
+/// not compare an old measurement with a newer setpoint.
+#[test]
+fn a_late_reply_is_stamped_with_the_time_it_was_sampled() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("stamp");
+    rig.start_sim(&["--fault", "latency=0.8ms"]);
+    rig.start_bridge(&[]);
+    let lines = rig.probe(&["--duration", "3", "--print-states"], 3.0);
+    let mut lags: Vec<f64> = of_kind(&lines, "js")
+        .iter()
+        .map(|j| num(&j["wall"]) - num(&j["stamp"]))
+        .collect();
+    assert!(lags.len() > 500, "{} joint states", lags.len());
+    lags.sort_by(f64::total_cmp);
+    let median = lags[lags.len() / 2];
+    eprintln!("receive time − stamp: median {:.3} ms", median * 1e3);
+    // Reply wire time at 1 Mbaud (50 bytes: 0.5 ms) + the 0.8 ms delay + DDS; stamping at
+    // the arrival would leave only the DDS hop (≈ 0.1–0.3 ms).
+    assert!(
+        (1.1e-3..5e-3).contains(&median),
+        "median lag {:.3} ms",
+        median * 1e3
     );
 }
 

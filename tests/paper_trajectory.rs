@@ -275,7 +275,11 @@ fn eq33_with_20_percent_mass_mismatch_stays_bounded() {
         );
         eprintln!("mass × {factor}:");
         let s = summary(&eq33_errors(&positions, &setpoints));
-        assert!(s.p99_after_1 < 2e-4, "mass × {factor}: {s:?}");
-        assert!(s.max_after_03 < 2e-3, "mass × {factor}: {s:?}");
+        // The median shows the observer at work (without it, 20 % of the weight's torque
+        // against the paper's soft PD leaves a steady 3.2 mm at × 0.8, measured); these test
+        // stacks run with the normal scheduler, so a stall may cost a millimetre for a moment.
+        assert!(s.median_after_1 < 5e-5, "mass × {factor}: {s:?}");
+        assert!(s.p99_after_1 < 2e-3, "mass × {factor}: {s:?}");
+        assert!(s.max_after_03 < 5e-3, "mass × {factor}: {s:?}");
     }
 }

@@ -21,7 +21,7 @@ use crate::pacing::{command_late, next_deadline};
 use crate::safety::{command_use, staleness_limit, StaleTracker, AXES};
 use crate::shared::{lock, Shared, StateSample};
 use crate::stats::Histogram;
-use dct0040_protocol::{NackCode, Reply, Request, StatusBits};
+use dct0040_protocol::{wire_time_s, NackCode, Reply, Request, StatusBits};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
@@ -377,7 +377,8 @@ impl<P: Port> CycleLoop<P> {
                     self.step = Step::ConfigureWatchdog;
                 }
                 self.consecutive_timeouts = 0;
-                self.handle_reply(&request, reply, commanded);
+                let sampled = self.sample_time(arrived);
+                self.handle_reply(&request, reply, commanded, sampled);
             }
             Err(ExchangeError::Timeout) => {
                 self.consecutive_timeouts = self.consecutive_timeouts.saturating_add(1);
@@ -391,7 +392,32 @@ impl<P: Port> CycleLoop<P> {
         }
     }
 
-    fn handle_reply(&mut self, request: &Request, reply: Reply, commanded: [f64; AXES]) {
+    /// When the drive sampled the State it replies with: the request's last byte on the wire
+    /// (handed to the port + its wire time at the configured baud). A reply that comes late
+    /// (a stall in the link or the host) keeps the time of its measurement, so the controller
+    /// compares it with the setpoint of that time; the arrival would be too late by the stall.
+    fn sample_time(&self, arrived: Instant) -> SystemTime {
+        let sampled = self.exchanger.last_written().map(|(written, n)| {
+            let wire = wire_time_s(n, self.config.baud_rate, self.config.parity.bits_per_byte());
+            written + Duration::from_secs_f64(wire.clamp(0.0, 1.0))
+        });
+        let before_arrival = sampled
+            .filter(|s| *s <= arrived)
+            .map(|s| arrived.duration_since(s))
+            .unwrap_or_default();
+        let since_arrival = arrived.elapsed();
+        SystemTime::now()
+            .checked_sub(before_arrival + since_arrival)
+            .unwrap_or_else(SystemTime::now)
+    }
+
+    fn handle_reply(
+        &mut self,
+        request: &Request,
+        reply: Reply,
+        commanded: [f64; AXES],
+        sampled: SystemTime,
+    ) {
         let before = self.drive_status;
         if let Some(status) = reply.status() {
             self.drive_status = Some(status);
@@ -400,7 +426,7 @@ impl<P: Port> CycleLoop<P> {
             Reply::State(state) => {
                 let cpr = self.config.counts_per_revolution;
                 let mut sample = StateSample {
-                    stamp: SystemTime::now(),
+                    stamp: sampled,
                     position: [0.0; AXES],
                     velocity: [0.0; AXES],
                     effort: [0.0; AXES],

@@ -69,6 +69,8 @@ pub struct Exchanger {
     decoder: Decoder,
     out: [u8; MAX_FRAME_LEN],
     input: [u8; 200],
+    /// When the last request was handed to the port, and its length in bytes.
+    last_written: Option<(Instant, usize)>,
     pub counters: ExchangeCounters,
 }
 
@@ -82,8 +84,15 @@ impl Exchanger {
             decoder: Decoder::new(),
             out: [0; MAX_FRAME_LEN],
             input: [0; 200],
+            last_written: None,
             counters: ExchangeCounters::default(),
         }
+    }
+
+    /// When the last request was handed to the port, and its length in bytes (the drive acts
+    /// on it, and samples its State, once its last byte is on the wire).
+    pub fn last_written(&self) -> Option<(Instant, usize)> {
+        self.last_written
     }
 
     /// The decoder (its `stats()` are the framing counters).
@@ -108,6 +117,7 @@ impl Exchanger {
         let frame = self.out.get(..n).ok_or(ExchangeError::Encode)?;
         port.write_all(frame).map_err(ExchangeError::Link)?;
         let written = Instant::now();
+        self.last_written = Some((written, n));
         if !self.turnaround.is_zero() {
             std::thread::sleep(self.turnaround);
         }

@@ -495,7 +495,7 @@ mod tests {
     use std::time::{Duration, UNIX_EPOCH};
 
     #[test]
-    fn a_sample_becomes_a_joint_state_stamped_at_its_arrival() {
+    fn a_sample_becomes_a_joint_state_stamped_at_its_sampling() {
         let stamp = UNIX_EPOCH + Duration::new(1_765_000_000, 123_456_789);
         let sample = StateSample {
             stamp,

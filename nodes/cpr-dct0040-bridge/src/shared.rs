@@ -33,7 +33,7 @@ impl Default for CommandSlot {
 /// One joint-state sample read from the drive (written by the I/O thread).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateSample {
-    /// Wall-clock time the State reply arrived.
+    /// Wall-clock time the drive sampled the State: the request's last byte on the wire.
     pub stamp: SystemTime,
     /// Screw angles, rad.
     pub position: [f64; AXES],

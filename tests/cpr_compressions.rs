@@ -163,15 +163,16 @@ fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64, pause_s: O
         "a stroke {:.2} mm deep: {listed}",
         deepest * 1e3
     );
-    // Within ±1 mm stroke by stroke, but for the rare stroke where a late cycle or a serial
-    // outage on this 2-core machine zeroed the torque (the screws then lock and the stroke
-    // falls short; seen up to 3.1 mm): at most 10 % of the strokes.
+    // Within ±1 mm stroke by stroke (seen: worst 0.16–0.20 mm), but for a stroke where a
+    // stall of this virtual machine longer than the bridge's 10-cycle limit zeroed the torque
+    // (the screws then lock and the stroke falls short; stalls of 22 ms are seen even idle,
+    // README "Performance"): at most 2 strokes of a run.
     let within = depths
         .iter()
         .filter(|d| (*d - expected_depth).abs() <= 1e-3)
         .count();
     assert!(
-        within * 10 >= depths.len() * 9,
+        within + 2 >= depths.len(),
         "{within} of {} strokes within ±1 mm (worst {:.2} mm off): {listed}",
         depths.len(),
         worst_depth * 1e3

@@ -199,12 +199,61 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         "{states:?}"
     );
 
+    // Released by someone else (false on /cpr/estop, as the supervisor's ~/reset does) and
+    // the trajectory reset: the tool withdraws its own latched true, so a late joiner of
+    // /cpr/estop (here a fresh probe, after the releasing publisher has gone) ends on false.
+    // (RustDDS may replay the writer's older true first: its writer history is trimmed to
+    // the depth only every few seconds.)
+    let _ = stack.probe(
+        &[
+            "pub",
+            "estop",
+            "std_msgs/msg/Bool",
+            r#"{"data":false}"#,
+            "--count",
+            "3",
+        ],
+        Duration::from_secs(5),
+    );
+    let reset = stack.probe(
+        &[
+            "call",
+            "/cpr/reset",
+            "std_srvs/srv/Trigger",
+            "--timeout",
+            "8",
+        ],
+        Duration::from_secs(8),
+    );
+    assert!(
+        reset.first().is_some_and(|r| r["success"] == true),
+        "trajectory reset: {reset:?}"
+    );
+    std::thread::sleep(Duration::from_millis(800));
+    let late = stack.probe(
+        &[
+            "echo",
+            "estop",
+            "std_msgs/msg/Bool",
+            "--count",
+            "10",
+            "--timeout",
+            "1.5",
+        ],
+        Duration::from_secs(2),
+    );
+    assert!(
+        late.last().is_some_and(|m| m["msg"]["data"] == false),
+        "a late joiner of /cpr/estop: {late:?}"
+    );
+
     // EOF quits with exit 0; the status line showed the position (mm) and the phase.
     let (status, out) = teleop.finish();
     assert!(status.is_some_and(|s| s.success()), "{status:?}\n{out}");
     assert!(out.contains("z  -1"), "{out}");
     assert!(out.contains("IDLE") || out.contains("STOPPED"), "{out}");
     assert!(out.contains("E-STOP"), "{out}");
+    assert!(out.contains("this tool's e-stop withdrawn"), "{out}");
     // Refused cleanly without a terminal or a pipe.
     let mut closed = stack.ns.command(binary("cpr-teleop"));
     closed.stdin(Stdio::null());

@@ -267,6 +267,8 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     let mut position: Option<[f64; 3]> = None;
     let mut phase = String::new();
     let mut estop_sent = false;
+    // The stack has shown this tool's e-stop (status.estop true) since it was sent.
+    let mut estop_seen = false;
     let mut status_estop = false;
     let mut message = String::from("ready");
     let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / rate));
@@ -300,6 +302,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                             jogger.halt();
                             let _ = estop.publish(Bool { data: true });
                             estop_sent = true;
+                            estop_seen = false;
                             message = "E-STOP published on /cpr/estop".into();
                         }
                         Action::Quit => quit = true,
@@ -338,6 +341,17 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                 if let Ok((s, _)) = received {
                     phase = s.phase;
                     status_estop = s.estop;
+                    // Once the stack has been reset out of this tool's e-stop (by the
+                    // supervisor's ~/reset and the trajectory's reset), withdraw it: the
+                    // latched true would otherwise reach every late joiner of /cpr/estop.
+                    if estop_sent && s.estop {
+                        estop_seen = true;
+                    } else if estop_sent && estop_seen {
+                        let _ = estop.publish(Bool { data: false });
+                        estop_sent = false;
+                        estop_seen = false;
+                        message = "e-stop reset by the stack: this tool's e-stop withdrawn".into();
+                    }
                 }
             }
             Some(change) = changes.recv() => {

@@ -82,6 +82,22 @@ fn fk(stack: &Stack) -> [f64; 3] {
     [f(&p["x"]), f(&p["y"]), f(&p["z"])]
 }
 
+/// What a fresh subscriber of /cpr/estop receives within 1.5 s (the latched values).
+fn estop_samples(stack: &Stack) -> Vec<Value> {
+    stack.probe(
+        &[
+            "echo",
+            "estop",
+            "std_msgs/msg/Bool",
+            "--count",
+            "10",
+            "--timeout",
+            "1.5",
+        ],
+        Duration::from_secs(2),
+    )
+}
+
 #[test]
 fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     let mut stack = Stack::start("teleop", &[], &[]);
@@ -177,18 +193,7 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     // E-stop key: /cpr/estop true, latched.
     teleop.keys("e");
     std::thread::sleep(Duration::from_millis(500));
-    let estop = stack.probe(
-        &[
-            "echo",
-            "estop",
-            "std_msgs/msg/Bool",
-            "--count",
-            "10",
-            "--timeout",
-            "1.5",
-        ],
-        Duration::from_secs(2),
-    );
+    let estop = estop_samples(&stack);
     assert!(
         estop.last().is_some_and(|m| m["msg"]["data"] == true),
         "{estop:?}"
@@ -230,18 +235,7 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         "trajectory reset: {reset:?}"
     );
     std::thread::sleep(Duration::from_millis(800));
-    let late = stack.probe(
-        &[
-            "echo",
-            "estop",
-            "std_msgs/msg/Bool",
-            "--count",
-            "10",
-            "--timeout",
-            "1.5",
-        ],
-        Duration::from_secs(2),
-    );
+    let late = estop_samples(&stack);
     assert!(
         late.last().is_some_and(|m| m["msg"]["data"] == false),
         "a late joiner of /cpr/estop: {late:?}"

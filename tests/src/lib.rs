@@ -345,6 +345,24 @@ impl Stack {
         }
     }
 
+    /// Gives the processes under `labels` SCHED_FIFO `priority` on all their threads (as
+    /// `realtime_priority` in a launch file does), when the tests run as root; false otherwise.
+    pub fn make_realtime(&mut self, labels: &[&str], priority: u8) -> bool {
+        let pids: Vec<u32> = labels
+            .iter()
+            .filter_map(|l| self.process(l).map(|p| p.pid()))
+            .collect();
+        pids.len() == labels.len()
+            && pids.iter().all(|pid| {
+                Command::new("chrt")
+                    .args(["-f", "-a", "-p", &priority.to_string(), &pid.to_string()])
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success())
+            })
+    }
+
     /// The process started under `label`.
     pub fn process(&mut self, label: &str) -> Option<&mut ChildGuard> {
         self.processes.iter_mut().find(|p| p.label == label)

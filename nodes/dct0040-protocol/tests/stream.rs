@@ -92,10 +92,16 @@ fn check_invariants(input: &[u8], run: &Run, padded: bool) -> Result<(), TestCas
         count(|e| matches!(e, DecodeError::PayloadLengthMismatch { .. }))
     );
     prop_assert_eq!(s.errors(), run.errors.len() as u64);
+    // What the decoder saw: the input, then the idle zeros (a frame cut just before a CRC
+    // byte of 0x00 is completed by them, rightly: those are its bytes on the wire).
+    let mut wire = input.to_vec();
+    if padded {
+        wire.extend([0u8; MAX_FRAME_LEN]);
+    }
     for f in &run.frames {
         let bytes = f.to_bytes();
         // The frame's exact bytes were on the wire ...
-        prop_assert!(contains(input, &bytes), "frame not in input: {:?}", f);
+        prop_assert!(contains(&wire, &bytes), "frame not in input: {:?}", f);
         // ... and their CRC matched.
         let (body, crc) = bytes.split_at(bytes.len() - 2);
         prop_assert_eq!(crc16_modbus(&body[2..]).to_le_bytes(), [crc[0], crc[1]]);

@@ -1,7 +1,7 @@
 """ROS 2 launch file for sites that use `ros2 launch`: the whole stack on the simulated DCT0040,
 the same binaries and --ros-args as `cpr-launch sim` (launch-scripts/sim.yaml).
 
-    ros2 launch launch-scripts/cpr_sim.launch.py bin_dir:=$PWD/target/release params:=$PWD/params/sim.yaml mode:=continuous [record:=$PWD/bag]
+    ros2 launch launch-scripts/cpr_sim.launch.py bin_dir:=$PWD/target/release params:=$PWD/params/sim.yaml mode:=continuous [record:=$PWD/bag] [chest_height:=off]
 
 The Rust binaries are not ament packages, so they are started with ExecuteProcess from
 `bin_dir`. The simulator's link is /tmp/cpr_dct0040 unless `link:=` says otherwise.
@@ -23,6 +23,7 @@ def generate_launch_description():
     link = LaunchConfiguration("link")
     kp = LaunchConfiguration("kp")
     kd = LaunchConfiguration("kd")
+    chest_height = LaunchConfiguration("chest_height")
 
     def node(executable, *args):
         return ExecuteProcess(
@@ -40,6 +41,8 @@ def generate_launch_description():
         DeclareLaunchArgument("link", default_value="/tmp/cpr_dct0040"),
         DeclareLaunchArgument("kp", default_value="10000.0", description="625.0 for the paper's gains"),
         DeclareLaunchArgument("kd", default_value="200.0", description="50.0 for the paper's gains"),
+        DeclareLaunchArgument("chest_height", default_value="-0.128",
+                              description="simulated chest (m, cpr_base); off for paper-trajectory, as cpr-launch"),
         DeclareLaunchArgument("record", default_value="",
                               description="bag directory for cpr-recorder; empty: no recording"),
         # The recorder (issue 6) when record:=DIR is given, started first.
@@ -49,7 +52,7 @@ def generate_launch_description():
             name="cpr-recorder",
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
-        node("dct0040-sim", "--link", link, "--baud", "2000000", "--params", params, "--chest-height", "-0.128"),
+        node("dct0040-sim", "--link", link, "--baud", "2000000", "--params", params, "--chest-height", chest_height),
         # The link appears within a second; the nodes retry the port anyway.
         TimerAction(period=1.0, actions=[
             node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link]),

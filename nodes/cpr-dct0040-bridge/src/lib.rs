@@ -9,6 +9,7 @@
 //! - [`pacing`]: the cycle deadlines (catch up a late cycle, restart after a stall).
 //! - [`shared`]: the latest-value slots between the I/O thread and the DDS side.
 //! - [`config`]: the parameters (names, defaults, ranges) and their validation.
+//! - [`log_gate`]: which diagnostic level changes reach the log.
 //! - [`node`]: the DDS side (topics, `~/enable`, /diagnostics).
 
 pub mod backoff;
@@ -16,6 +17,7 @@ pub mod config;
 pub mod convert;
 pub mod cycle;
 pub mod link;
+pub mod log_gate;
 pub mod node;
 pub mod pacing;
 pub mod safety;

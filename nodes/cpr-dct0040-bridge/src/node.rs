@@ -3,6 +3,7 @@
 //! and writes the latest-value slots of [`Shared`].
 
 use crate::config::BridgeConfig;
+use crate::log_gate::LevelLogGate;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
 use crate::stats::{LoopLatency, Percentiles};
@@ -267,7 +268,7 @@ struct Reporter {
     loop_latency_total: Percentiles,
     previous: LinkReport,
     previous_rejected: u64,
-    last_logged: [Option<(Level, Instant)>; 3],
+    log_gate: LevelLogGate<3>,
 }
 
 impl Reporter {
@@ -278,7 +279,7 @@ impl Reporter {
             loop_latency_total: Percentiles::default(),
             previous: LinkReport::default(),
             previous_rejected: 0,
-            last_logged: [None, None, None],
+            log_gate: LevelLogGate::new(Duration::from_secs(1)),
         }
     }
 
@@ -464,27 +465,22 @@ impl Reporter {
         vec![link, commands, drive]
     }
 
-    /// Logs a component whose level differs from the one last logged for it, at most once
-    /// a second per component (the diagnostics carry the details; a flapping condition on a
-    /// loaded machine must not flood stderr).
+    /// Logs the components whose level changed, as [`LevelLogGate`] allows (a worsening at
+    /// once, a recovery at most once a second; the diagnostics carry the details).
     fn log_changes(&mut self, log: &cpr_ros::Logger, statuses: &[Status]) {
         let now = Instant::now();
-        for (slot, s) in self.last_logged.iter_mut().zip(statuses) {
-            let changed = slot.as_ref().is_none_or(|(l, _)| *l != s.level);
-            let due = slot
-                .as_ref()
-                .is_none_or(|(_, t)| now.duration_since(*t) >= Duration::from_secs(1));
-            if !(changed && due) {
+        for (index, s) in statuses.iter().enumerate().take(3) {
+            let recovery = self.log_gate.seen(index);
+            if !self.log_gate.should_log(index, s.level, now) {
                 continue;
             }
             let text = format!("{}: {}", s.component, s.message);
             match s.level {
-                Level::Ok if slot.is_some() => log.info(&text),
+                Level::Ok if recovery => log.info(&text),
                 Level::Ok => {}
                 Level::Warn => log.warn(&text),
                 _ => log.error(&text),
             }
-            *slot = Some((s.level, now));
         }
     }
 }

@@ -128,25 +128,35 @@ fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
     // Loop outages: gaps of over 8 ms between measurements (a stall of this virtual machine;
     // 10–26 ms are seen here even idle, README "Performance"). Beyond 10 ms the torque is
     // zeroed (and beyond 20 ms the drive's watchdog trips): the screws lock while the setpoint
-    // runs on, and the loop needs up to ≈ 0.5 s to catch up. Those moments are the fault
-    // handling's (tests/faults.rs), not tracking: left out, and counted.
-    let outages: Vec<(f64, f64)> = samples
+    // runs on, and the loop catches up. Each outage is left out from its gap to the moment the
+    // platform is back on the path (50 ms in a row within 0.1 mm), which must come within
+    // OUTAGE_RECOVERY_S: the catch-up itself is asserted, the fault handling is tests/faults.rs'.
+    let with_error: Vec<(f64, f64)> = samples
+        .iter()
+        .map(|(t, p)| (*t, norm(*p, eq33(*t))))
+        .collect();
+    let outages: Vec<(f64, f64)> = with_error
         .windows(2)
         .filter(|w| w[1].0 - w[0].0 > 8e-3)
-        .map(|w| (w[0].0, w[1].0 + OUTAGE_RECOVERY_S))
+        .map(|w| (w[0].0, back_on_path(&with_error, w[1].0)))
         .collect();
     if !outages.is_empty() {
-        eprintln!("loop outages (gap start, end of recovery window), s: {outages:.3?}");
+        eprintln!("loop outages (gap start, back on the path), s: {outages:.3?}");
+    }
+    for (start, end) in &outages {
+        assert!(
+            end - start < OUTAGE_RECOVERY_S,
+            "not back on the path within {OUTAGE_RECOVERY_S} s of the outage at t = {start:.3} s: {outages:.3?}"
+        );
     }
     let excluded: f64 = outages.iter().map(|o| o.1 - o.0).sum();
     assert!(
         excluded < 0.2 * 7.7,
         "loop outages cover {excluded:.2} s of 7.7 s: {outages:.3?}"
     );
-    let errors: Vec<(f64, f64)> = samples
+    let errors: Vec<(f64, f64)> = with_error
         .into_iter()
-        .filter(|(t, _)| !outages.iter().any(|o| (o.0..=o.1).contains(t)))
-        .map(|(t, p)| (t, norm(p, eq33(t))))
+        .filter(|(t, _)| !outages.iter().any(|o| (o.0..o.1).contains(t)))
         .collect();
     assert!(
         errors.len() > 3000,
@@ -156,9 +166,26 @@ fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
     errors
 }
 
-/// How long after a loop outage the tracking is left to the fault handling (s): the drive's
-/// watchdog trip, the bridge's 200 ms recovery interval and the catch-up.
-const OUTAGE_RECOVERY_S: f64 = 0.8;
+/// The longest a loop outage may keep the platform off the path (s): the drive's watchdog
+/// trip, the bridge's 200 ms re-enable interval and the catch-up (≈ 0.4 s measured in CI).
+const OUTAGE_RECOVERY_S: f64 = 1.5;
+
+/// The start of the first 50 ms from `from` on with every error within 0.1 mm (the end of
+/// the samples if none).
+fn back_on_path(errors: &[(f64, f64)], from: f64) -> f64 {
+    let mut run_start: Option<f64> = None;
+    for &(t, e) in errors.iter().filter(|(t, _)| *t >= from) {
+        if e >= 1e-4 {
+            run_start = None;
+            continue;
+        }
+        let start = *run_start.get_or_insert(t);
+        if t - start >= 0.05 {
+            return start;
+        }
+    }
+    errors.last().map_or(from, |e| e.0)
+}
 
 /// /cpr/platform_position and /cpr/task_setpoint, `count` of each or for `timeout_s`.
 fn record_eq33(ns: &NetNs, count: usize, timeout_s: u64) -> (Vec<Value>, Vec<Value>) {

@@ -401,14 +401,7 @@ impl<P: Port> CycleLoop<P> {
             let wire = wire_time_s(n, self.config.baud_rate, self.config.parity.bits_per_byte());
             written + Duration::from_secs_f64(wire.clamp(0.0, 1.0))
         });
-        let before_arrival = sampled
-            .filter(|s| *s <= arrived)
-            .map(|s| arrived.duration_since(s))
-            .unwrap_or_default();
-        let since_arrival = arrived.elapsed();
-        SystemTime::now()
-            .checked_sub(before_arrival + since_arrival)
-            .unwrap_or_else(SystemTime::now)
+        cpr_ros::time::wall_clock_at(sampled.filter(|s| *s <= arrived).unwrap_or(arrived))
     }
 
     fn handle_reply(

@@ -327,10 +327,12 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
                 return Ok(());
             }
         }
-        let now = clock();
-        // The wall-clock instant of `now`, read at once: the setpoint's stamp must be the time
-        // its sample is for, however long this cycle's work is preempted before publishing.
-        let wall_now = time::seconds(&time::now());
+        let instant = Instant::now();
+        let now = instant.duration_since(epoch).as_secs_f64();
+        // The wall-clock time of that same instant: the setpoint's stamp must be the time its
+        // sample is for, however long this cycle is preempted (between the clock readings or
+        // before publishing).
+        let wall_now = time::seconds(&time::from_system_time(time::wall_clock_at(instant)));
         let t = now + lookahead;
         while let Ok(Some((msg, _))) = positions.take() {
             let stamp = time::seconds(&msg.header.stamp);

@@ -338,14 +338,15 @@ fn depth_beyond_the_maximum_trips_and_the_platform_stops() {
     let agg = aggregate(&stack);
     let why = supervisor_message(&agg);
     assert!(why.contains("depth"), "{why}");
-    // It tripped on the way down, between 45 mm and the stroke's 53 mm below the start.
+    // It tripped on the way down, between 45 mm and the stroke's 53 mm below the start (at
+    // 45 mm itself when the sample that crossed it was only µm beyond: ≥, as printed).
     let depth_mm: f64 = why
         .split("depth ")
         .nth(1)
         .and_then(|s| s.split(" mm").next())
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("{why}"));
-    assert!(depth_mm > 45.0 && depth_mm < 54.0, "{why}");
+    assert!((45.0..54.0).contains(&depth_mm), "{why}");
     assert_at_rest(&stack);
     let state = stack.sim_command("state").expect("sim state");
     let chest_depth = f(&state["chest_depth_m"]);

@@ -135,7 +135,7 @@ impl Cause {
                 format!("force estimate {newtons:.0} N above the limit {limit:.0} N")
             }
             Cause::Depth { depth, limit } => format!(
-                "depth {:.1} mm beyond the maximum {:.1} mm (incl. margin)",
+                "depth {:.2} mm beyond the maximum {:.2} mm (incl. margin)",
                 depth * 1e3,
                 limit * 1e3
             ),
@@ -560,7 +560,12 @@ mod tests {
         assert_eq!(m.start_z(), Some(-0.128));
         m.platform_z(0.4, -0.128 - 0.0655);
         let trip = m.step(0.4).expect("depth trip");
-        assert!(trip.reason().contains("65.5 mm"), "{}", trip.reason());
+        assert!(
+            trip.reason()
+                .contains("depth 65.50 mm beyond the maximum 65.00 mm"),
+            "{}",
+            trip.reason()
+        );
         // STOPPED (the e-stop's consequence): no compressions, no depth cause.
         m.status(0.5, "STOPPED", "continuous");
         assert!(m.reset(0.5).is_ok());

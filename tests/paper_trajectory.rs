@@ -135,11 +135,7 @@ fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
         .iter()
         .map(|(t, p)| (*t, norm(*p, eq33(*t))))
         .collect();
-    let outages: Vec<(f64, f64)> = with_error
-        .windows(2)
-        .filter(|w| w[1].0 - w[0].0 > 8e-3)
-        .map(|w| (w[0].0, back_on_path(&with_error, w[1].0)))
-        .collect();
+    let outages = loop_outages(&with_error);
     if !outages.is_empty() {
         eprintln!("loop outages (gap start, back on the path), s: {outages:.3?}");
     }
@@ -169,6 +165,21 @@ fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
 /// The longest a loop outage may keep the platform off the path (s): the drive's watchdog
 /// trip, the bridge's 200 ms re-enable interval and the catch-up (≈ 0.4 s measured in CI).
 const OUTAGE_RECOVERY_S: f64 = 1.5;
+
+/// The loop outages in (t, error) samples ordered by t: from each gap of over 8 ms to the
+/// platform being back on the path; gaps while it is still off the path belong to the same
+/// outage.
+fn loop_outages(with_error: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut outages: Vec<(f64, f64)> = Vec::new();
+    for w in with_error.windows(2).filter(|w| w[1].0 - w[0].0 > 8e-3) {
+        let end = back_on_path(with_error, w[1].0);
+        match outages.last_mut() {
+            Some(last) if w[0].0 <= last.1 => last.1 = last.1.max(end),
+            _ => outages.push((w[0].0, end)),
+        }
+    }
+    outages
+}
 
 /// The start of the first 50 ms from `from` on with every error within 0.1 mm (the end of
 /// the samples if none).
@@ -248,6 +259,33 @@ fn summary(errors: &[(f64, f64)]) -> Summary {
         s.within_1mm_after_03 * 100.0
     );
     s
+}
+
+/// The judging rule itself (the CI run where five gaps of one stall were counted five times).
+#[test]
+fn an_outage_spans_its_gaps_until_the_platform_is_back_on_the_path() {
+    // 1 kHz samples on the path, with: a stall at 1 s (12 ms gap) knocking the platform 2 mm
+    // off until 1.2 s, with further gaps at 1.05 and 1.10 s; a bare 10 ms gap at 3 s.
+    let samples: Vec<(f64, f64)> = (0..5000)
+        .map(|k| k as f64 * 1e-3)
+        .filter(|t| {
+            !((1.0..1.012).contains(t)
+                || (1.05..1.06).contains(t)
+                || (1.10..1.11).contains(t)
+                || (3.0..3.010).contains(t))
+        })
+        .map(|t| (t, if (1.0..1.2).contains(&t) { 2e-3 } else { 0.0 }))
+        .collect();
+    let outages = loop_outages(&samples);
+    assert_eq!(outages.len(), 2, "{outages:?}");
+    assert!(
+        (outages[0].0 - 0.999).abs() < 1e-9 && (outages[0].1 - 1.2).abs() < 1e-9,
+        "{outages:?}"
+    );
+    assert!(
+        (outages[1].0 - 2.999).abs() < 1e-9 && (outages[1].1 - 3.010).abs() < 1e-9,
+        "{outages:?}"
+    );
 }
 
 #[test]

@@ -119,22 +119,19 @@ fn eq33_errors(positions: &[Value], setpoints: &[Value]) -> Vec<(f64, f64)> {
             xyz(&s["position"])
         );
     }
-    let mut samples: Vec<(f64, [f64; 3])> = positions
+    let mut with_error: Vec<(f64, f64)> = positions
         .iter()
         .map(|p| (stamp(p) - t0, xyz(&p["point"])))
         .filter(|(t, _)| (0.3..=8.0).contains(t))
+        .map(|(t, p)| (t, norm(p, eq33(t))))
         .collect();
-    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    with_error.sort_by(|a, b| a.0.total_cmp(&b.0));
     // Loop outages: gaps of over 8 ms between measurements (a stall of this virtual machine;
     // 10–26 ms are seen here even idle, README "Performance"). Beyond 10 ms the torque is
     // zeroed (and beyond 20 ms the drive's watchdog trips): the screws lock while the setpoint
     // runs on, and the loop catches up. Each outage is left out from its gap to the moment the
     // platform is back on the path (50 ms in a row within 0.1 mm), which must come within
     // OUTAGE_RECOVERY_S: the catch-up itself is asserted, the fault handling is tests/faults.rs'.
-    let with_error: Vec<(f64, f64)> = samples
-        .iter()
-        .map(|(t, p)| (*t, norm(*p, eq33(*t))))
-        .collect();
     let outages = loop_outages(&with_error);
     if !outages.is_empty() {
         eprintln!("loop outages (gap start, back on the path), s: {outages:.3?}");

@@ -7,7 +7,7 @@
 import os
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, Shutdown
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 
@@ -19,8 +19,11 @@ def generate_launch_description():
     port = LaunchConfiguration("port")
 
     def node(executable, *args):
+        # Critical to the loop: when it exits, the whole launch shuts down (as cpr-launch
+        # stops the set; every node stops in its own safe way on SIGINT).
         return ExecuteProcess(cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
-                              output="screen", name=executable)
+                              output="screen", name=executable,
+                              on_exit=Shutdown(reason=f"{executable} exited"))
 
     ros_args = ["--ros-args", "--params-file", params]
     return LaunchDescription([
@@ -29,11 +32,15 @@ def generate_launch_description():
         DeclareLaunchArgument("port", default_value="/dev/ttyUSB0"),
         DeclareLaunchArgument("record", default_value="",
                               description="bag directory for cpr-recorder; empty: no recording"),
-        # The recorder (issue 6) when record:=DIR is given, started first.
+        # The recorder when record:=DIR is given, started first. Not critical to the loop:
+        # respawned if it dies, continuing the same bag (append) while CPR goes on.
         ExecuteProcess(
-            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record]],
+            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record],
+                 "-p", "append:=true"],
             output="screen",
             name="cpr-recorder",
+            respawn=True,
+            respawn_delay=1.0,
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
         node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port]),

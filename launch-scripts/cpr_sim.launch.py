@@ -10,7 +10,7 @@ The Rust binaries are not ament packages, so they are started with ExecuteProces
 import os
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, TimerAction
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, Shutdown, TimerAction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 
@@ -26,10 +26,13 @@ def generate_launch_description():
     chest_height = LaunchConfiguration("chest_height")
 
     def node(executable, *args):
+        # Critical to the loop: when it exits, the whole launch shuts down (as cpr-launch
+        # stops the set; every node stops in its own safe way on SIGINT).
         return ExecuteProcess(
             cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
             output="screen",
             name=executable,
+            on_exit=Shutdown(reason=f"{executable} exited"),
         )
 
     ros_args = ["--ros-args", "--params-file", params]
@@ -45,11 +48,15 @@ def generate_launch_description():
                               description="simulated chest (m, cpr_base); off for paper-trajectory, as cpr-launch"),
         DeclareLaunchArgument("record", default_value="",
                               description="bag directory for cpr-recorder; empty: no recording"),
-        # The recorder (issue 6) when record:=DIR is given, started first.
+        # The recorder when record:=DIR is given, started first. Not critical to the loop:
+        # respawned if it dies, continuing the same bag (append) while CPR goes on.
         ExecuteProcess(
-            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record]],
+            cmd=[PathJoinSubstitution([bin_dir, "cpr-recorder"]), "--ros-args", "-p", ["output:=", record],
+                 "-p", "append:=true"],
             output="screen",
             name="cpr-recorder",
+            respawn=True,
+            respawn_delay=1.0,
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
         node("dct0040-sim", "--link", link, "--baud", "2000000", "--params", params, "--chest-height", chest_height),

@@ -2,12 +2,15 @@
 # Variables: ${launch_dir} (this file's folder), ${run_dir}.
 # ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
-  # The recorder (issue 6), only with `--record DIR`: started first, so the bag holds the
-  # whole run; not in stop_order, so it stops last (the orderly stop is recorded too).
+  # The recorder, only with `--record DIR`: started first, so the bag holds the whole run;
+  # not in stop_order, so it stops last (the orderly stop is recorded too). Not critical to
+  # the loop: if it dies, CPR goes on and it is restarted with backoff; `append` makes the
+  # new one recover what the dead one left and continue the same bag as a new split.
   - name: recorder
     executable: cpr-recorder
     enabled: "${record}"
-    args: [--ros-args, -p, "output:=${record}"]
+    critical: false
+    args: [--ros-args, -p, "output:=${record}", -p, "append:=true"]
     ready: {log: " up", timeout: 15}
     stop_timeout: 10
   - name: bridge
@@ -33,6 +36,8 @@ nodes:
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
+# Every other node is critical to the loop (the default, `critical: true`): if one dies, the
+# set is stopped in the safe order below.
 # realtime_priority: the loop's processes run SCHED_FIFO (a warning without CAP_SYS_NICE).
 # The supervisor first, so that the orderly stop does not trip the e-stop.
 stop_order: [supervisor, trajectory, controller, ik, bridge]

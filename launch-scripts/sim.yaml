@@ -4,12 +4,15 @@
 # off for the paper's free-motion trajectory), ${mode}.
 # ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
-  # The recorder (issue 6), only with `--record DIR`: started first, so the bag holds the
-  # whole run; not in stop_order, so it stops last (the orderly stop is recorded too).
+  # The recorder, only with `--record DIR`: started first, so the bag holds the whole run;
+  # not in stop_order, so it stops last (the orderly stop is recorded too). Not critical to
+  # the loop: if it dies, CPR goes on and it is restarted with backoff; `append` makes the
+  # new one recover what the dead one left and continue the same bag as a new split.
   - name: recorder
     executable: cpr-recorder
     enabled: "${record}"
-    args: [--ros-args, -p, "output:=${record}"]
+    critical: false
+    args: [--ros-args, -p, "output:=${record}", -p, "append:=true"]
     ready: {log: " up", timeout: 15}
     stop_timeout: 10
   # --baud: as the bridge's baud_rate in params/sim.yaml (2 Mbaud, see there).
@@ -41,6 +44,8 @@ nodes:
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${params}"]
     ready: {log: " up", timeout: 15}
+# Every other node is critical to the loop (the default, `critical: true`): if one dies, the
+# set is stopped in the safe order below.
 # realtime_priority: the loop's processes (serial link, drive, controller) run SCHED_FIFO
 # so the rest of the set cannot delay a cycle (a warning and the normal scheduler without
 # root or CAP_SYS_NICE).

@@ -197,3 +197,212 @@ fn parameter_services_set_get_and_refuse() {
     node.signal(SIGINT);
     let _ = node.wait_with_timeout(Duration::from_secs(5));
 }
+
+/// Waits until the file `path` exists (a peer creates it at a moment of interest).
+fn await_mark(path: &std::path::Path, timeout: Duration, what: &str) {
+    let deadline = std::time::Instant::now() + timeout;
+    while !path.exists() {
+        assert!(std::time::Instant::now() < deadline, "{what}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// `params/sim.yaml`, which the nodes of these tests read.
+fn sim_params() -> String {
+    cpr_integration_tests::repo_root()
+        .join("params/sim.yaml")
+        .display()
+        .to_string()
+}
+
+/// Echoes `topic` of `kind` in the namespace for `seconds` (cpr-probe), in a thread.
+fn echo_in_background(
+    ns: &NetNs,
+    topic: &str,
+    kind: &str,
+    seconds: f64,
+) -> std::thread::JoinHandle<Vec<serde_json::Value>> {
+    let mut c = ns.command(binary("cpr-probe"));
+    c.args(["echo", topic, kind, "--count", "1000000", "--timeout"])
+        .arg(seconds.to_string());
+    let probe = ChildGuard::spawn(&format!("echo {topic}"), c);
+    std::thread::spawn(move || {
+        probe
+            .wait_with_timeout(Duration::from_secs_f64(seconds + 10.0))
+            .map(|o| {
+                String::from_utf8_lossy(&o.stdout)
+                    .lines()
+                    .filter_map(|l| serde_json::from_str(l).ok())
+                    .collect()
+            })
+            .unwrap_or_default()
+    })
+}
+
+#[test]
+fn a_node_started_after_a_latched_estop_comes_up_stopped() {
+    // An outside e-stop button (Cyclone DDS) latched true before any of our nodes runs.
+    let ns = NetNs::new("late-estop");
+    let dir = std::env::temp_dir().join(format!("cpr-late-estop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mark = dir.join("written");
+    let mut peer = python_peer(&ns, "cyclone_peer.py");
+    peer.args([
+        "estop", "true", "--qos", "latched", "--hold", "30", "--mark",
+    ])
+    .arg(&mark);
+    let _peer = ChildGuard::spawn("cyclone estop", peer);
+    await_mark(
+        &mark,
+        Duration::from_secs(20),
+        "the Cyclone DDS peer never published",
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    // Then the trajectory and the controller start: both must come up stopped.
+    let params = sim_params();
+    let mut trajectory = ns.command(binary("cpr-trajectory"));
+    trajectory.args(["--ros-args", "--params-file", &params, "-p", "mode:=idle"]);
+    let _trajectory = ChildGuard::spawn("trajectory", trajectory);
+    let mut controller = ns.command(binary("cpr-controller"));
+    controller.args(["--ros-args", "--params-file", &params]);
+    let _controller = ChildGuard::spawn("controller", controller);
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    let (mut status_estop, mut controller_latched) = (false, false);
+    while !(status_estop && controller_latched) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "late joiners did not latch the e-stop: /cpr/status estop {status_estop}, controller \
+             estop_latched {controller_latched}"
+        );
+        // The newest status by stamp of what arrives in 1.5 s: a late joiner of the latched
+        // topic may get older samples of the writer's history first.
+        let mut c = ns.command(binary("cpr-probe"));
+        c.args(["echo", "status", "cpr_msgs/msg/CprStatus"]).args([
+            "--count",
+            "100000",
+            "--timeout",
+            "1.5",
+        ]);
+        let out = ChildGuard::spawn("echo status", c).wait_with_timeout(Duration::from_secs(8));
+        let text = out
+            .map(|o| String::from_utf8_lossy(&o.stdout).to_string())
+            .unwrap_or_default();
+        let stamp = |m: &serde_json::Value| {
+            let s = &m["msg"]["header"]["stamp"];
+            s["sec"].as_f64().unwrap_or(0.0) + s["nanosec"].as_f64().unwrap_or(0.0) * 1e-9
+        };
+        if let Some(m) = text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .max_by(|a, b| stamp(a).total_cmp(&stamp(b)))
+        {
+            status_estop = m["msg"]["estop"] == true;
+            assert!(
+                !status_estop || m["msg"]["phase"] == "STOPPED",
+                "an e-stopped trajectory must be STOPPED: {m}"
+            );
+        }
+        let mut c = ns.command(binary("cpr-probe"));
+        c.args([
+            "echo",
+            "/diagnostics",
+            "diagnostic_msgs/msg/DiagnosticArray",
+            "--count",
+            "20",
+            "--timeout",
+            "3",
+        ]);
+        let out =
+            ChildGuard::spawn("echo diagnostics", c).wait_with_timeout(Duration::from_secs(8));
+        let text = out
+            .map(|o| String::from_utf8_lossy(&o.stdout).to_string())
+            .unwrap_or_default();
+        controller_latched |= text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .any(|m| {
+                m["msg"]["status"].as_array().is_some_and(|statuses| {
+                    statuses.iter().any(|s| {
+                        s["name"] == "cpr_controller: control"
+                            && s["values"].as_array().is_some_and(|v| {
+                                v.iter()
+                                    .any(|kv| kv["key"] == "estop_latched" && kv["value"] == "true")
+                            })
+                    })
+                })
+            });
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_best_effort_teleop_target_publisher_is_reported_as_an_incompatible_qos_match() {
+    // /cpr/teleop/target is read reliable; a best-effort writer is never matched. The
+    // trajectory must say so by name: /diagnostics (its `qos` status, WARN) and /rosout.
+    let ns = NetNs::new("qos-audit");
+    let mut trajectory = ns.command(binary("cpr-trajectory"));
+    trajectory.args([
+        "--ros-args",
+        "--params-file",
+        &sim_params(),
+        "-p",
+        "mode:=idle",
+    ]);
+    let _trajectory = ChildGuard::spawn("trajectory", trajectory);
+    std::thread::sleep(Duration::from_secs(2));
+    let diagnostics = echo_in_background(
+        &ns,
+        "/diagnostics",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        10.0,
+    );
+    let rosout = echo_in_background(&ns, "/rosout", "rcl_interfaces/msg/Log", 10.0);
+    std::thread::sleep(Duration::from_secs(1));
+    let mut peer = python_peer(&ns, "cyclone_peer.py");
+    peer.args(["teleop-targets", "0,0,-0.13", "0,0,-0.12", "0,0,-0.13"])
+        .args(["--qos", "best-effort", "--interval", "1", "--delay", "0.5"]);
+    let peer = ChildGuard::spawn("cyclone targets", peer);
+    let peer_out = peer
+        .wait_with_timeout(Duration::from_secs(20))
+        .expect("peer finished");
+    assert!(
+        peer_out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&peer_out.stderr)
+    );
+    let diagnostics = diagnostics.join().expect("echo");
+    let warning = diagnostics
+        .iter()
+        .flat_map(|m| m["msg"]["status"].as_array().cloned().unwrap_or_default())
+        .find(|s| s["name"] == "cpr_trajectory: qos" && s["level"] == 1)
+        .unwrap_or_else(|| {
+            panic!(
+                "no WARN qos status from the trajectory in {} arrays",
+                diagnostics.len()
+            )
+        });
+    let message = warning["message"].as_str().unwrap_or_default();
+    assert!(message.contains("/cpr/teleop/target"), "{warning}");
+    assert!(message.contains("Reliability"), "{warning}");
+    let values = warning["values"].as_array().cloned().unwrap_or_default();
+    let value = |key: &str| {
+        values
+            .iter()
+            .find(|kv| kv["key"] == key)
+            .and_then(|kv| kv["value"].as_str())
+            .unwrap_or_default()
+            .to_string()
+    };
+    assert_eq!(value("0.topic"), "/cpr/teleop/target", "{warning}");
+    assert_eq!(value("0.other_kind"), "writer", "{warning}");
+    assert_eq!(value("0.other_guid").split('.').count(), 16, "{warning}");
+    let logs = rosout.join().expect("echo");
+    assert!(
+        logs.iter().any(|m| m["msg"]["level"] == 30
+            && m["msg"]["msg"]
+                .as_str()
+                .is_some_and(|t| t.contains("incompatible QoS on /cpr/teleop/target"))),
+        "no WARN on /rosout naming the topic in {} log messages",
+        logs.len()
+    );
+}

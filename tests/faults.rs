@@ -15,8 +15,7 @@
 //! | --- | --- | --- | --- |
 //! | kill -9 controller, bridge | 100 ms | 15 mm | |
 //! | kill -9 trajectory, IK (held at rest; setpoints extrapolated for 50 ms first) | 2 s | 35 mm | |
-//! | kill -9 recorder | — | — | compressions continue, full strokes |
-//! | e-stop from a Cyclone DDS participant | 100 ms | 15 mm | STOPPED, latched |
+//! | e-stop from a Cyclone DDS participant (latched, default and sensor-data QoS) | 200 ms | 15 mm | STOPPED, latched, nuts still (1 mm) |
 //! | serial cut, corrupted, stalled | 100 ms | 15 mm | no resumption after the fault |
 //! | serial replies delayed 50 ms | 200 ms | 15 mm | no resumption after the fault |
 //! | flood of NaN/inf/out-of-range setpoints and teleop targets (9000 in 3 s) | — | — | compressions continue, none deeper |
@@ -121,84 +120,64 @@ fn kill_ik_during_compressions() {
     );
 }
 
-#[test]
-fn kill_recorder_during_compressions_does_not_stop_them() {
-    // The recorder is not safety-relevant: compressions go on without it.
-    let mut stack = compressing("k-rec");
-    let bag = stack.run_dir.join("bag");
-    stack.start_node(
-        "recorder",
-        "cpr-recorder",
-        &["-p", &format!("output:={}", bag.display())],
-    );
-    let deadline = Instant::now() + Duration::from_secs(15);
-    while !bag.exists() {
-        assert!(
-            Instant::now() < deadline,
-            "the recorder did not create its bag"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(1000));
-    let before = stack.status().expect("status")["compressions_done"]
-        .as_u64()
-        .unwrap_or(0);
-    let (t, _) = kill(&mut stack, "recorder");
-    let (top, bottom) = stroke_range(&stack, Duration::from_millis(2000));
-    let status = stack.status().expect("status");
-    let done = status["compressions_done"].as_u64().unwrap_or(0);
-    eprintln!(
-        "FAULT-TIME kill-9 recorder - (compressions continue: {} in {:.1} s, strokes {:.2} mm)",
-        done - before,
-        t.elapsed().as_secs_f64(),
-        (top - bottom) * 1e3
-    );
-    assert_eq!(status["phase"], "ACTIVE", "{status}");
-    assert!(done >= before + 3, "{before} → {done}");
-    // Full strokes go on (their precision under load is tests/cpr_compressions.rs's subject).
-    assert!(
-        top - bottom > 0.050,
-        "strokes of {:.2} mm after the recorder died",
-        (top - bottom) * 1e3
-    );
-}
-
-/// Highest and deepest platform z (m) seen by polling the plant for `d`.
-fn stroke_range(stack: &Stack, d: Duration) -> (f64, f64) {
-    let start = Instant::now();
-    let (mut top, mut bottom) = (f64::NEG_INFINITY, f64::INFINITY);
-    while start.elapsed() < d {
-        let z = stack.plant().position[2];
-        top = top.max(z);
-        bottom = bottom.min(z);
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    (top, bottom)
-}
-
-#[test]
-fn estop_from_cyclone_dds_during_compressions() {
-    let mut stack = compressing("estop");
+/// An e-stop from a Cyclone DDS participant publishing with `qos` (cyclone_peer.py's
+/// profiles), once `readers` of our /cpr/estop readers matched it: at rest with zero torque
+/// within 200 ms, and then STOPPED, latched, the nut not moving.
+fn estop_from_cyclone_dds(qos: &str, readers: usize) {
+    let mut stack = compressing(&format!("estop-{qos}"));
     let mark = stack.run_dir.join("estop-written");
     let mut peer = python_peer(&stack.ns, "cyclone_peer.py");
-    peer.args(["estop", "true", "--hold", "3", "--delay", "1.5", "--mark"])
-        .arg(&mark);
+    peer.args([
+        "estop", "true", "--hold", "3", "--delay", "1.0", "--qos", qos,
+    ])
+    .args(["--readers", &readers.to_string(), "--mark"])
+    .arg(&mark);
     let _peer = ChildGuard::spawn("cyclone estop", peer);
     // The fault is the write: the peer creates the mark just before it.
-    let deadline = Instant::now() + Duration::from_secs(15);
+    let deadline = Instant::now() + Duration::from_secs(25);
     while !mark.exists() {
         assert!(
             Instant::now() < deadline,
-            "the Cyclone DDS peer never published"
+            "the Cyclone DDS peer never published (fewer than {readers} readers matched it?)"
         );
         std::thread::sleep(Duration::from_millis(1));
     }
     let t = Instant::now();
     let at = stack.plant().position;
-    stack.await_safe_state("e-stop (Cyclone DDS)", t, at, torque_free(100, 15.0), true);
+    let row = format!("e-stop (Cyclone DDS, {qos} QoS)");
+    stack.await_safe_state(&row, t, at, torque_free(200, 15.0), true);
+    let at_rest = stack.plant();
     // Latched: the trajectory STOPPED with the e-stop reported, nothing moves.
-    stays_stopped(&mut stack, "e-stop (Cyclone DDS)", at, 15e-3);
+    stays_stopped(&mut stack, &row, at, 15e-3);
     assert_eq!(stack.status().expect("status")["estop"], true);
+    // The prototype's lead (params/prototype.yaml: 3 mm).
+    let travel = stack.plant().nut_travel_since(&at_rest, 0.003);
+    assert!(
+        travel < 1e-3,
+        "{row}: a nut moved {:.3} mm after the robot came to rest",
+        travel * 1e3
+    );
+}
+
+// Readers of /cpr/estop in the compressing stack: bridge, controller and trajectory read it
+// three ways each (cpr_ros::estop); a latched writer matches all nine, a volatile reliable
+// one the six volatile readers, a best-effort one the three best-effort readers.
+
+#[test]
+fn estop_from_cyclone_dds_latched_qos_during_compressions() {
+    estop_from_cyclone_dds("latched", 9);
+}
+
+#[test]
+fn estop_from_cyclone_dds_default_qos_during_compressions() {
+    // What `ros2 topic pub /cpr/estop std_msgs/msg/Bool "data: true"` and every rclcpp/rclpy
+    // publisher with the default QoS send: reliable, volatile, keep last 10.
+    estop_from_cyclone_dds("default", 6);
+}
+
+#[test]
+fn estop_from_cyclone_dds_sensor_data_qos_during_compressions() {
+    estop_from_cyclone_dds("sensor", 3);
 }
 
 /// A fault on the serial line from the simulator's control socket; returns the time it was

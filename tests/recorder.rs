@@ -660,3 +660,165 @@ fn launch_sim_with_record_writes_a_bag() {
     // The recorder started first and stopped last: the stack's shutdown is in the bag.
     assert!(stdout.contains("recorder") || stderr.contains("recorder"));
 }
+
+/// The newest /cpr/status in `ns` by stamp among what arrives in 1.5 s (a late joiner of the
+/// latched topic gets the writer's history first).
+fn latest_status(ns: &NetNs) -> Option<serde_json::Value> {
+    let mut c = ns.command(binary("cpr-probe"));
+    c.args([
+        "echo",
+        "status",
+        "cpr_msgs/msg/CprStatus",
+        "--count",
+        "100000",
+        "--timeout",
+        "1.5",
+    ]);
+    let out = ChildGuard::spawn("echo status", c).wait_with_timeout(Duration::from_secs(8))?;
+    let stamp = |m: &serde_json::Value| {
+        let s = &m["msg"]["header"]["stamp"];
+        s["sec"].as_f64().unwrap_or(0.0) + s["nanosec"].as_f64().unwrap_or(0.0) * 1e-9
+    };
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .max_by(|a, b| stamp(a).total_cmp(&stamp(b)))
+        .map(|m| m["msg"].clone())
+}
+
+/// The pid of the `cpr-recorder` process writing to `bag` (its command line names the bag,
+/// so only the recorder this test started matches).
+fn recorder_pid(bag: &Path) -> Option<u32> {
+    let wanted = format!("output:={}", bag.display());
+    std::fs::read_dir("/proc")
+        .ok()?
+        .filter_map(Result::ok)
+        .find_map(|e| {
+            let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+            let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
+            let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
+            let is_recorder = args.first().is_some_and(|a| a.ends_with(b"cpr-recorder"));
+            (is_recorder && args.contains(&wanted.as_bytes())).then_some(pid)
+        })
+}
+
+#[test]
+fn a_recorder_killed_under_cpr_launch_is_restarted_and_cpr_goes_on() {
+    // The README's main command with a bag; SIGKILL of the recorder during compressions.
+    let scratch = Scratch::new("launch-kill");
+    let bag = scratch.0.join("bag");
+    let ns = NetNs::new("rec-launch-kill");
+    let mut c = ns.command(binary("cpr-launch"));
+    c.args(["sim", "--mode", "cpr", "--duration", "32", "--record"])
+        .arg(&bag);
+    let launcher = ChildGuard::spawn("cpr-launch", c);
+    let deadline = Instant::now() + Duration::from_secs(40);
+    let before = loop {
+        let s = latest_status(&ns);
+        if let Some(s) = s
+            .filter(|s| s["phase"] == "ACTIVE" && s["compressions_done"].as_u64().unwrap_or(0) >= 6)
+        {
+            break s;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no compressions under cpr-launch"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let pid = recorder_pid(&bag).expect("the launcher's recorder");
+    let killed_at_ns = now_ns();
+    let status = Command::new("kill").args(["-9", &pid.to_string()]).status();
+    assert!(status.is_ok_and(|s| s.success()), "kill -9 {pid}");
+    // CPR goes on at the same rate and depth (the trajectory's measured values).
+    std::thread::sleep(Duration::from_secs(8));
+    let after = latest_status(&ns).expect("status after the kill");
+    let done = |s: &serde_json::Value| s["compressions_done"].as_u64().unwrap_or(0);
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    eprintln!(
+        "recorder killed: before {} compressions at {:.2} /min, {:.2} mm; 8 s later {} at {:.2} /min, {:.2} mm",
+        done(&before),
+        f(&before, "rate_per_min"),
+        f(&before, "depth_m") * 1e3,
+        done(&after),
+        f(&after, "rate_per_min"),
+        f(&after, "depth_m") * 1e3
+    );
+    assert_eq!(after["phase"], "ACTIVE", "{after}");
+    assert!(done(&after) >= done(&before) + 12, "{before} → {after}");
+    assert!((f(&after, "rate_per_min") - 102.0).abs() <= 1.0, "{after}");
+    assert!((f(&after, "depth_m") - 0.053).abs() <= 1e-3, "{after}");
+    let restarted = recorder_pid(&bag).expect("a recorder runs again");
+    assert_ne!(restarted, pid, "a new recorder process");
+    let out = launcher
+        .wait_with_timeout(Duration::from_secs(60))
+        .expect("cpr-launch ends at --duration");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "cpr-launch after a recorder death: {stdout}"
+    );
+    assert!(
+        stdout.contains("recorder died") && stdout.contains("recorder restarted"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("WARN recorder restarted x1"),
+        "the status line shows it: {stdout}"
+    );
+
+    // One bag: the dead recorder's file (recovered) and the new one's.
+    let (reader, topics) = read_bag(&bag);
+    assert!(reader.damage().is_none(), "{:?}", reader.damage());
+    assert!(reader.files().len() >= 2, "{:?}", reader.files());
+    let js = &topics[JOINT_STATES];
+    let last_before = js
+        .iter()
+        .map(|m| m.log_time_ns)
+        .filter(|t| *t <= killed_at_ns)
+        .max()
+        .expect("joint states before the kill");
+    let first_after = js
+        .iter()
+        .map(|m| m.log_time_ns)
+        .filter(|t| *t > killed_at_ns)
+        .min()
+        .expect("joint states after the restart");
+    let lost = (killed_at_ns - last_before) as f64 * 1e-9;
+    let gap = (first_after - killed_at_ns) as f64 * 1e-9;
+    eprintln!("recorder kill: the bag lost the last {lost:.3} s before the kill; recording resumed {gap:.3} s after it");
+    // The recorder flushes its chunk every second (flush_period_s): at most that is lost.
+    assert!(lost <= 1.0 + 0.1, "lost {lost:.3} s before the kill");
+    assert!(
+        gap < 10.0,
+        "recording resumed only {gap:.1} s after the kill"
+    );
+    // The launcher's WARN about the restart is in the bag (recorded by the new recorder).
+    let warned = topics["/diagnostics"].iter().any(|m| {
+        let a: cpr_msgs::diagnostic_msgs::DiagnosticArray =
+            cpr_msgs::cdr::from_payload(&m.data).unwrap();
+        a.status
+            .iter()
+            .any(|s| s.name == "cpr_launch: recorder" && s.level == 1)
+    });
+    assert!(
+        warned,
+        "no WARN from cpr_launch about the recorder on /diagnostics"
+    );
+    // A decoder the project did not write reads the whole bag, summaries included.
+    let script = repo_root().join("tests/support/mcap_interop.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg("read")
+        .arg(&bag)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{} read {}: {}{}",
+        script.display(),
+        bag.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -255,3 +255,94 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     assert!(String::from_utf8_lossy(&o.stderr).contains("neither a terminal nor a pipe"));
 }
+
+/// The usable cylinder of the prototype (eq 18; cpr-model's closed form): R, z_top, z_bottom (m).
+fn usable_cylinder() -> (f64, f64, f64) {
+    let model = cpr_model::RobotModel::prototype();
+    let c = cpr_model::workspace::usable_cylinder_closed_form(model.geometry())
+        .expect("the prototype has a usable cylinder");
+    (c.radius, c.z_top, c.z_bottom)
+}
+
+#[test]
+fn teleop_targets_arriving_mid_move_keep_the_platform_in_the_usable_cylinder() {
+    // One target a second from an outside node (Cyclone DDS), each clamped into the cylinder,
+    // each arriving while the platform still moves toward the previous one: the whole path,
+    // braking included, must stay inside (measured from the simulator's true plant state).
+    let mut stack = Stack::start("teleop-path", &["--chest-height", "off"], &[]);
+    stack.start_node("trajectory", "cpr-trajectory", &["-p", "mode:=idle"]);
+    let _ = stack.wait_for_phase("IDLE", 0, Duration::from_secs(30));
+    let mut peer = cpr_integration_tests::python_peer(&stack.ns, "cyclone_peer.py");
+    let targets = [
+        "nan,0,-0.12",
+        "1,1,1",
+        "0,0,-0.5",
+        "0.2,0,-0.12",
+        "0.01,0.005,-0.13",
+    ];
+    peer.arg("teleop-targets")
+        .args(targets)
+        .args(["--interval", "1", "--delay", "1.5"]);
+    let mut peer = ChildGuard::spawn("cyclone targets", peer);
+    let (radius, z_top, z_bottom) = usable_cylinder();
+    let tolerance = 0.5e-3;
+    let mut worst_outside: f64 = 0.0;
+    let mut samples = 0;
+    let mut sample = |stack: &Stack| {
+        let p = stack.plant().position;
+        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        worst_outside = worst_outside.max((r - radius).max(p[2] - z_top).max(z_bottom - p[2]));
+        samples += 1;
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    // While the peer sends (it exits 1 s after its last target) ...
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while peer
+        .child
+        .as_mut()
+        .is_some_and(|c| c.try_wait().ok().flatten().is_none())
+    {
+        assert!(Instant::now() < deadline, "the peer did not finish");
+        sample(&stack);
+    }
+    let out = peer
+        .wait_with_timeout(Duration::from_secs(5))
+        .expect("peer finished");
+    let report: Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim())
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(report["ok"], true, "{report}");
+    let last_sent = f(&report["sent"][4]["t"]);
+    let wall = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default()
+            .as_secs_f64()
+    };
+    // ... and until 3 s after the last target.
+    while wall() < last_sent + 3.0 {
+        sample(&stack);
+    }
+    let end = stack.plant().position;
+    eprintln!(
+        "teleop path: {samples} samples, worst {:.3} mm outside the cylinder, end {:?} mm",
+        worst_outside * 1e3,
+        end.map(|c| c * 1e3),
+    );
+    assert!(
+        worst_outside <= tolerance,
+        "the platform left the usable cylinder by {:.3} mm (tolerance {:.1} mm)\n{}",
+        worst_outside * 1e3,
+        tolerance * 1e3,
+        stack.stop_and_collect_logs()
+    );
+    let last = [0.01, 0.005, -0.13];
+    let miss = (0..3)
+        .map(|i| (end[i] - last[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        miss < tolerance,
+        "the last target was not reached within 3 s: {:.3} mm away",
+        miss * 1e3
+    );
+}

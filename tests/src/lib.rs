@@ -431,6 +431,8 @@ pub struct Plant {
     pub enabled: bool,
     /// Depth of the simulated chest's compression, m.
     pub chest_depth: f64,
+    /// Screw angles θ_i, rad (the nut displacement is θ_i p / 2π).
+    pub screw_angles: [f64; 3],
 }
 
 impl Plant {
@@ -446,6 +448,7 @@ impl Plant {
             torques: v3("torques_nm"),
             enabled: state["enabled"].as_bool().unwrap_or(true),
             chest_depth: state["chest_depth_m"].as_f64().unwrap_or(0.0),
+            screw_angles: v3("screw_angles_rad"),
         }
     }
 
@@ -457,6 +460,16 @@ impl Plant {
     /// Speed of the platform, m/s.
     pub fn speed(&self) -> f64 {
         norm(self.velocity)
+    }
+
+    /// Largest nut displacement between this state and `other` (m), for a screw lead of
+    /// `lead` m per revolution.
+    pub fn nut_travel_since(&self, other: &Plant, lead: f64) -> f64 {
+        (0..3)
+            .map(|i| {
+                (self.screw_angles[i] - other.screw_angles[i]).abs() * lead / std::f64::consts::TAU
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Distance from `to`, m.

@@ -3,9 +3,15 @@
 talks to our nodes with ROS 2 type and topic names.
 
     cyclone_peer.py joint-interop --amplitude A   # used by tests/dds_interop.rs
-    cyclone_peer.py estop true|false [--delay S] [--mark PATH]
-                                                   # publish /cpr/estop (latched), S s after start,
-                                                   # creating PATH just before the write
+    cyclone_peer.py estop true|false [--qos latched|default|sensor] [--delay S] [--mark PATH]
+                                                   # publish /cpr/estop, S s after start (and once
+                                                   # --readers readers matched), creating PATH just
+                                                   # before the write; --qos: reliable + transient
+                                                   # local (recommended), rclcpp/rclpy's default
+                                                   # (reliable, volatile, keep last 10) or sensor
+                                                   # data (best effort, volatile, keep last 5)
+    cyclone_peer.py teleop-targets X,Y,Z [X,Y,Z ...] [--interval S] [--qos reliable|best-effort]
+                                                   # publish /cpr/teleop/target, one point every S s
     cyclone_peer.py flood --count N [--rate HZ] [--delay S] [--mark PATH]
                                                    # N bad inputs, round robin: NaN, infinite and
                                                    # out-of-range task setpoints, joint setpoints
@@ -126,17 +132,57 @@ def joint_interop(amplitude, timeout_s):
     return 0 if ok else 1
 
 
-def estop(value, hold_s, delay_s=0.0, mark=None):
+# The QoS profiles of ROS 2 (rmw_qos_profile_*) a publisher of /cpr/estop may use.
+ESTOP_QOS = {
+    "latched": lambda: reliable(transient_local=True),
+    "default": lambda: reliable(depth=10),
+    "sensor": lambda: best_effort(depth=5),
+}
+
+
+def wait_for_readers(writer, count, timeout_s):
+    """Waits until `count` readers matched the writer (discovery done); False on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if writer.get_publication_matched_status().current_count >= count:
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def estop(value, hold_s, delay_s=0.0, mark=None, qos="latched", readers=0):
     dp = participant()
-    writer = DataWriter(dp, Topic(dp, "rt/cpr/estop", Bool), qos=reliable(transient_local=True))
-    # A delay lets discovery finish first, so the time of the write is the time of the fault.
+    writer = DataWriter(dp, Topic(dp, "rt/cpr/estop", Bool), qos=ESTOP_QOS[qos]())
+    # A delay (and the matched readers) let discovery finish first, so the time of the write
+    # is the time of the fault: a volatile sample reaches only readers matched by then.
     time.sleep(delay_s)
+    if readers and not wait_for_readers(writer, readers, 20.0):
+        print(json.dumps({"ok": False, "error": f"fewer than {readers} readers matched"}), flush=True)
+        return 1
     written_at = time.time()
     if mark:
         Path(mark).touch()
     writer.write(Bool(data=value))
     time.sleep(hold_s)
-    print(json.dumps({"ok": True, "estop": value, "written_at": written_at}), flush=True)
+    print(json.dumps({"ok": True, "estop": value, "qos": qos, "written_at": written_at}), flush=True)
+    return 0
+
+
+def teleop_targets(points, interval_s, qos, delay_s):
+    """Publishes each point (m) on /cpr/teleop/target, `interval_s` apart."""
+    dp = participant()
+    profile = reliable(depth=10) if qos == "reliable" else best_effort(depth=10)
+    writer = DataWriter(dp, Topic(dp, "rt/cpr/teleop/target", PointStamped), qos=profile)
+    time.sleep(delay_s)
+    sent = []
+    for i, (x, y, z) in enumerate(points):
+        if i:
+            time.sleep(interval_s)
+        writer.write(PointStamped(header=stamp_now(), point=Point(x=x, y=y, z=z)))
+        # JSON has no NaN: a non-finite coordinate is reported as null.
+        sent.append({"t": time.time(), "point": [c if math.isfinite(c) else None for c in (x, y, z)]})
+    time.sleep(1.0)
+    print(json.dumps({"ok": True, "qos": qos, "sent": sent}), flush=True)
     return 0
 
 
@@ -205,6 +251,13 @@ def main():
     e.add_argument("--hold", type=float, default=2.0)
     e.add_argument("--delay", type=float, default=0.0)
     e.add_argument("--mark")
+    e.add_argument("--qos", choices=sorted(ESTOP_QOS), default="latched")
+    e.add_argument("--readers", type=int, default=0)
+    t = sub.add_parser("teleop-targets")
+    t.add_argument("points", nargs="+")
+    t.add_argument("--interval", type=float, default=1.0)
+    t.add_argument("--delay", type=float, default=1.5)
+    t.add_argument("--qos", choices=["reliable", "best-effort"], default="reliable")
     f = sub.add_parser("flood")
     f.add_argument("--count", type=int, required=True)
     f.add_argument("--rate", type=float, default=0.0)
@@ -215,7 +268,12 @@ def main():
         return flood(args.count, args.rate, args.delay, args.mark)
     if args.command == "joint-interop":
         return joint_interop(args.amplitude, args.timeout)
-    return estop(args.value == "true", args.hold, args.delay, args.mark)
+    if args.command == "teleop-targets":
+        points = [tuple(float(c) for c in p.split(",")) for p in args.points]
+        if any(len(p) != 3 for p in points):
+            parser.error("each point is X,Y,Z (m)")
+        return teleop_targets(points, args.interval, args.qos, args.delay)
+    return estop(args.value == "true", args.hold, args.delay, args.mark, args.qos, args.readers)
 
 
 if __name__ == "__main__":

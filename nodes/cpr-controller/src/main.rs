@@ -25,14 +25,14 @@ use cpr_model::tracking::{external_force, DisturbanceObserver, SetpointBuffer, T
 use cpr_model::RobotModel;
 use cpr_msgs::geometry_msgs::Vector3 as RosVector3;
 use cpr_msgs::sensor_msgs::JointState;
-use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
+use cpr_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
 use cpr_msgs::{ControllerState, JointSetpoint};
 use cpr_params::{ParamValue, ParameterDeclaration, UndeclaredPolicy};
 use cpr_ros::joints::screw_values;
 use cpr_ros::{
     exit_bad_input, robot_model, robot_parameter_declarations, shutdown_signal, time, Diagnostics,
-    Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
+    EstopInput, EstopVotes, Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
 };
 use futures::StreamExt;
 use nalgebra::Vector3;
@@ -392,7 +392,8 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     let joint_states = node.subscription::<JointState>("joint_states", TopicRole::Sensor)?;
     let joint_setpoints =
         node.subscription::<JointSetpoint>("joint_setpoint", TopicRole::Stream)?;
-    let estop = node.subscription::<Bool>("estop", TopicRole::Latched)?;
+    let estop = EstopInput::new(node, "estop")?;
+    let mut estop_votes = EstopVotes::default();
     let efforts = node.publisher::<Float64MultiArray>("effort_command", TopicRole::Command)?;
     let states = node.publisher::<ControllerState>("controller_state", TopicRole::Stream)?;
     let reset = node.service::<Trigger>("~/reset")?;
@@ -425,7 +426,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
 
     let state_stream = joint_states.async_stream();
     let setpoint_stream = joint_setpoints.async_stream();
-    let estop_stream = estop.async_stream();
+    let estop_stream = estop.stream();
     let reset_stream = reset.receive_request_stream();
     tokio::pin!(state_stream, setpoint_stream, estop_stream, reset_stream);
     let shutdown = shutdown_signal();
@@ -440,10 +441,10 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     loop {
         tokio::select! {
             biased;
-            Some(received) = estop_stream.next() => {
-                if let Ok((message, _)) = received {
-                    controller.estop_active = message.data;
-                    if message.data && !controller.estop_latched {
+            Some(sample) = estop_stream.next() => {
+                if estop_votes.observe(sample) {
+                    controller.estop_active = estop_votes.asserted();
+                    if controller.estop_active && !controller.estop_latched {
                         controller.estop_latched = true;
                         let _ = efforts.publish(effort_message(&Vector3::zeros()));
                         log.error("e-stop: zero torque, latched until ~/reset");
@@ -519,6 +520,10 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                 log.info(&format!("parameter {} = {}", change.name, change.value));
             }
             _ = report.tick() => {
+                for (writer, asserted) in estop.prune(node, &mut estop_votes) {
+                    log.info(&format!("e-stop writer {} left the graph (it said {asserted})", cpr_ros::qos_audit::guid_text(&writer)));
+                }
+                controller.estop_active = estop_votes.asserted();
                 let (level, message) = match &last_fault {
                     Some(f) => (Level::Error, f.reason()),
                     None if controller.last_measurement.is_none() => (Level::Warn, "waiting for joint states".to_string()),

@@ -8,12 +8,13 @@ use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
 use crate::stats::{LoopLatency, Percentiles};
 use cpr_msgs::sensor_msgs::JointState;
-use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header};
+use cpr_msgs::std_msgs::{Float64MultiArray, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
 use cpr_params::ParamValue;
 use cpr_ros::joints::SCREW_JOINTS;
 use cpr_ros::{
-    shutdown_signal, time, Diagnostics, Level, RosNode, StartupError, Status, TopicRole, Wire,
+    shutdown_signal, time, Diagnostics, EstopInput, EstopVotes, Level, RosNode, StartupError,
+    Status, TopicRole, Wire,
 };
 use dct0040_protocol::{NackCode, StatusBits};
 use futures::StreamExt;
@@ -62,7 +63,8 @@ pub async fn run(
     let log = node.logger();
     let joint_states = node.publisher::<JointState>("joint_states", TopicRole::Sensor)?;
     let efforts = node.subscription::<Float64MultiArray>("effort_command", TopicRole::Command)?;
-    let estop = node.subscription::<Bool>("estop", TopicRole::Latched)?;
+    let estop = EstopInput::new(node, "estop")?;
+    let mut estop_votes = EstopVotes::default();
     let enable = node.service::<SetBool>("~/enable")?;
     let diagnostics = Diagnostics::new(node)?;
     let mut changes = node
@@ -81,7 +83,7 @@ pub async fn run(
 
     let effort_stream = efforts.async_stream();
     tokio::pin!(effort_stream);
-    let estop_stream = estop.async_stream();
+    let estop_stream = estop.stream();
     tokio::pin!(estop_stream);
     let enable_stream = enable.receive_request_stream();
     tokio::pin!(enable_stream);
@@ -133,17 +135,9 @@ pub async fn run(
                     }
                 }
             }
-            Some(received) = estop_stream.next() => {
-                if let Ok((msg, _)) = received {
-                    let was = control.estop_active.swap(msg.data, Ordering::AcqRel);
-                    if msg.data {
-                        control.estop_latched.store(true, Ordering::Release);
-                        if !was {
-                            log.error("e-stop: zero torque, drive disabled (latched until estop false and ~/enable true)");
-                        }
-                    } else if was {
-                        log.warn("e-stop released; the drive stays disabled until ~/enable true");
-                    }
+            Some(sample) = estop_stream.next() => {
+                if estop_votes.observe(sample) {
+                    apply_estop(control, estop_votes.asserted(), &log);
                     event_due = true;
                 }
             }
@@ -196,6 +190,10 @@ pub async fn run(
                 event_due = true;
             }
             _ = diag_tick.tick() => {
+                for (writer, asserted) in estop.prune(node, &mut estop_votes) {
+                    log.info(&format!("e-stop writer {} left the graph (it said {asserted})", cpr_ros::qos_audit::guid_text(&writer)));
+                    apply_estop(control, estop_votes.asserted(), &log);
+                }
                 last_event_publish = Instant::now();
                 event_due = false;
                 reporter.loop_latency = latency.take_window();
@@ -217,6 +215,22 @@ pub async fn run(
                 return Ok(());
             }
         }
+    }
+}
+
+/// The e-stop as all its writers say it now: true sets the latch (zero torque, drive
+/// disabled); false only clears the active flag (the latch waits for `~/enable` true).
+fn apply_estop(control: &crate::shared::Control, asserted: bool, log: &cpr_ros::Logger) {
+    let was = control.estop_active.swap(asserted, Ordering::AcqRel);
+    if asserted {
+        control.estop_latched.store(true, Ordering::Release);
+        if !was {
+            log.error(
+                "e-stop: zero torque, drive disabled (latched until estop false and ~/enable true)",
+            );
+        }
+    } else if was {
+        log.warn("e-stop released; the drive stays disabled until ~/enable true");
     }
 }
 

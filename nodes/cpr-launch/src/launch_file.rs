@@ -25,7 +25,12 @@ pub struct NodeEntry {
     pub args: Vec<String>,
     pub ready: Readiness,
     pub ready_timeout: Duration,
-    /// Restart the node when it dies instead of stopping the set.
+    /// Critical to the control loop (the default): when it dies the set is stopped in the safe
+    /// order. A node that is not (`critical: false`: the recorder, anything that only
+    /// observes) is restarted with backoff instead, and CPR goes on.
+    pub critical: bool,
+    /// Restart a non-critical node when it dies (default true for them; a critical node is
+    /// never restarted: losing it stops the set).
     pub restart: bool,
     /// How long to wait for it to exit after SIGINT before SIGKILL.
     pub stop_timeout: Duration,
@@ -172,8 +177,19 @@ impl LaunchFile {
                 v => seconds(v)
                     .ok_or_else(|| err(&key, "ready.timeout must be seconds ≥ 0".into()))?,
             };
+            let critical = match &entry["critical"] {
+                Yaml::BadValue => true,
+                Yaml::Boolean(b) => *b,
+                _ => return Err(err(&key, "critical must be true or false".into())),
+            };
             let restart = match &entry["restart"] {
-                Yaml::BadValue => false,
+                Yaml::BadValue => !critical,
+                Yaml::Boolean(true) if critical => {
+                    return Err(err(
+                        &key,
+                        "a critical node is not restarted (its death stops the set in the safe order); set critical: false for a node that may be restarted".into(),
+                    ))
+                }
                 Yaml::Boolean(b) => *b,
                 _ => return Err(err(&key, "restart must be true or false".into())),
             };
@@ -208,6 +224,7 @@ impl LaunchFile {
                 args,
                 ready,
                 ready_timeout,
+                critical,
                 restart,
                 stop_timeout,
                 realtime_priority,
@@ -298,8 +315,14 @@ nodes:
     executable: cpr-trajectory
     args: [--mode, "${mode}"]
     ready: {log: " up"}
-    restart: true
     realtime_priority: 20
+  - name: recorder
+    executable: cpr-recorder
+    critical: false
+  - name: viewer
+    executable: viewer
+    critical: false
+    restart: false
 stop_order: [trajectory]
 "#;
         let f = LaunchFile::parse(text, "t.yaml", &vars()).unwrap();
@@ -310,12 +333,18 @@ stop_order: [trajectory]
         );
         assert_eq!(f.nodes[0].ready_timeout, Duration::from_secs(5));
         assert_eq!(f.nodes[1].ready, Readiness::LogContains(" up".into()));
-        assert!(f.nodes[1].restart && !f.nodes[0].restart);
+        // Critical by default and never restarted; non-critical ones restart unless told not.
+        assert!(f.nodes[0].critical && !f.nodes[0].restart);
+        assert!(!f.nodes[2].critical && f.nodes[2].restart);
+        assert!(!f.nodes[3].critical && !f.nodes[3].restart);
         assert_eq!(
             (f.nodes[0].realtime_priority, f.nodes[1].realtime_priority),
             (0, 20)
         );
-        assert_eq!(f.stopping_sequence(), ["trajectory", "sim"]);
+        assert_eq!(
+            f.stopping_sequence(),
+            ["trajectory", "viewer", "recorder", "sim"]
+        );
     }
 
     #[test]
@@ -339,6 +368,10 @@ stop_order: [trajectory]
             (
                 "nodes:\n  - name: a\n    executable: x\n    realtime_priority: 100",
                 "realtime_priority",
+            ),
+            (
+                "nodes:\n  - name: a\n    executable: x\n    restart: true",
+                "a critical node is not restarted",
             ),
         ];
         for (text, expected) in cases {

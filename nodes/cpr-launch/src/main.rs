@@ -1,13 +1,15 @@
 //! `cpr-launch`: starts the node set of a launch file in order, waits until each is up,
 //! prefixes every line a node prints with its name, shows a live status line, and stops the
 //! set in a safe order (trajectory, controller to zero torque, IK, bridge, simulator) on
-//! Ctrl-C, SIGTERM, at `--duration`, or when a node dies (unless its entry restarts it).
+//! Ctrl-C, SIGTERM, at `--duration`, or when a node critical to the loop dies; a node that is
+//! not (`critical: false`: the recorder) is restarted with backoff while CPR goes on.
 //!
 //! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]`
 //! runs launch-scripts/sim.yaml (built in) on the simulated DCT0040;
 //! `cpr-launch FILE [--duration S] [--record DIR]` runs any launch file (`${record}` is DIR).
 
 mod launch_file;
+mod restart;
 mod supervisor;
 
 use clap::{Parser, Subcommand};

@@ -2,9 +2,11 @@
 //! safe order, and show a one-line live status from /cpr/status and /cpr/controller_state.
 
 use crate::launch_file::{LaunchFile, NodeEntry, Readiness};
+use crate::restart::RestartBackoff;
 use cpr_msgs::{ControllerState, CprStatus};
-use cpr_ros::{DdsEnvironment, NodeSpec, RosNode, TopicRole};
+use cpr_ros::{DdsEnvironment, Diagnostics, Level, NodeSpec, RosNode, Status, TopicRole};
 use futures::StreamExt;
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, IsTerminal, Write};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -21,9 +23,53 @@ struct Line {
 
 struct Running {
     entry: NodeEntry,
-    child: Child,
-    restarts: u32,
+    /// `None` while a non-critical node is down, waiting for its restart.
+    child: Option<Child>,
+    started_at: Instant,
+    restart_at: Option<Instant>,
+    backoff: RestartBackoff,
 }
+
+/// What the launcher reports of one node on /diagnostics (`cpr_launch: <node>`) and in the
+/// status line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NodeHealth {
+    pub critical: bool,
+    pub restarts: u32,
+    /// Why it last died, while it is down or since it was restarted.
+    pub last_death: Option<String>,
+    pub down: bool,
+}
+
+impl NodeHealth {
+    /// The node's diagnostic status: OK while it runs as started, WARN once a non-critical
+    /// node died (down or restarted: the bag has a gap, the robot does not care).
+    pub fn status(&self, name: &str) -> Status {
+        let (level, message) = match (&self.last_death, self.down) {
+            (None, _) => (Level::Ok, "running".to_string()),
+            (Some(why), true) => (
+                Level::Warn,
+                format!(
+                    "died ({why}); not critical to the loop: restarting (restarts so far: {})",
+                    self.restarts
+                ),
+            ),
+            (Some(why), false) => (
+                Level::Warn,
+                format!(
+                    "died ({why}) and was restarted ({} restarts); not critical to the loop",
+                    self.restarts
+                ),
+            ),
+        };
+        Status::new(name, level, message)
+            .value("critical", self.critical)
+            .value("restarts", self.restarts)
+            .value("running", !self.down)
+    }
+}
+
+type Health = Arc<Mutex<BTreeMap<String, NodeHealth>>>;
 
 /// What the status line shows.
 #[derive(Default, Clone)]
@@ -164,7 +210,11 @@ impl Console {
     }
 }
 
-fn status_text(snapshot: &Snapshot, nut_travel_per_radian: f64) -> String {
+fn status_text(
+    snapshot: &Snapshot,
+    nut_travel_per_radian: f64,
+    health: &BTreeMap<String, NodeHealth>,
+) -> String {
     let mut parts = Vec::new();
     match &snapshot.status {
         Some(s) => {
@@ -190,11 +240,22 @@ fn status_text(snapshot: &Snapshot, nut_travel_per_radian: f64) -> String {
             parts.push(format!("FAULT {}", c.fault_reason));
         }
     }
+    for (name, h) in health {
+        match (&h.last_death, h.down) {
+            (Some(_), true) => parts.push(format!("WARN {name} down, restarting")),
+            (Some(_), false) => parts.push(format!("WARN {name} restarted x{}", h.restarts)),
+            _ => {}
+        }
+    }
     format!("[cpr-launch] {}", parts.join(" | "))
 }
 
 /// Subscribes to the status topics in a thread of its own (a DDS participant of the launcher).
-fn start_status_listener(snapshot: Arc<Mutex<Snapshot>>, stop: Arc<std::sync::atomic::AtomicBool>) {
+fn start_status_listener(
+    snapshot: Arc<Mutex<Snapshot>>,
+    health: Health,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+) {
     std::thread::spawn(move || {
         let Ok(runtime) = tokio::runtime::Builder::new_current_thread()
             .enable_all()
@@ -222,10 +283,15 @@ fn start_status_listener(snapshot: Arc<Mutex<Snapshot>>, stop: Arc<std::sync::at
             ) else {
                 return;
             };
+            let Ok(diagnostics) = Diagnostics::new(&mut node) else {
+                return;
+            };
             let status_stream = status.async_stream();
             let controller_stream = controller.async_stream();
             tokio::pin!(status_stream, controller_stream);
             let mut tick = tokio::time::interval(Duration::from_millis(100));
+            let mut report = tokio::time::interval(Duration::from_secs(1));
+            let mut reported = BTreeMap::new();
             loop {
                 tokio::select! {
                     Some(Ok((s, _))) = status_stream.next() => {
@@ -236,12 +302,23 @@ fn start_status_listener(snapshot: Arc<Mutex<Snapshot>>, stop: Arc<std::sync::at
                     }
                     _ = tick.tick() => {
                         if stop.load(std::sync::atomic::Ordering::SeqCst) { break; }
+                        // A change in a node's health is reported at once, the rest at 1 Hz.
+                        let now = health.lock().map(|h| h.clone()).unwrap_or_default();
+                        if now != reported {
+                            reported = now;
+                            diagnostics.publish(&health_statuses(&reported));
+                        }
                     }
+                    _ = report.tick() => diagnostics.publish(&health_statuses(&reported)),
                 }
             }
             node.shutdown();
         });
     });
+}
+
+fn health_statuses(health: &BTreeMap<String, NodeHealth>) -> Vec<Status> {
+    health.iter().map(|(name, h)| h.status(name)).collect()
 }
 
 fn is_ready(entry: &NodeEntry, seen_lines: &[String]) -> bool {
@@ -263,15 +340,18 @@ fn stop_all(
         let Some(index) = running.iter().position(|r| &r.entry.name == name) else {
             continue;
         };
-        let mut node = running.remove(index);
-        if matches!(node.child.try_wait(), Ok(Some(_))) {
+        let node = running.remove(index);
+        let Some(mut child) = node.child else {
+            continue;
+        };
+        if matches!(child.try_wait(), Ok(Some(_))) {
             continue;
         }
-        signal(&node.child, libc::SIGINT);
+        signal(&child, libc::SIGINT);
         let deadline = Instant::now() + node.entry.stop_timeout;
         loop {
             drain(lines, console, &mut Vec::new());
-            match node.child.try_wait() {
+            match child.try_wait() {
                 Ok(Some(status)) => {
                     console.line(&format!(
                         "[cpr-launch] {} stopped ({status})",
@@ -280,8 +360,8 @@ fn stop_all(
                     break;
                 }
                 _ if Instant::now() >= deadline => {
-                    let _ = node.child.kill();
-                    let _ = node.child.wait();
+                    let _ = child.kill();
+                    let _ = child.wait();
                     console.line(&format!(
                         "[cpr-launch] {} did not stop in time: killed",
                         node.entry.name
@@ -328,6 +408,7 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
     let (line_tx, line_rx) = mpsc::channel::<Line>();
     let order = launch.stopping_sequence();
     let mut running: Vec<Running> = Vec::new();
+    let health: Health = Arc::new(Mutex::new(BTreeMap::new()));
     let mut seen: Vec<(String, String)> = Vec::new();
 
     for entry in &launch.nodes {
@@ -342,9 +423,20 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
         };
         running.push(Running {
             entry: entry.clone(),
-            child,
-            restarts: 0,
+            child: Some(child),
+            started_at: Instant::now(),
+            restart_at: None,
+            backoff: RestartBackoff::default(),
         });
+        if let Ok(mut h) = health.lock() {
+            h.insert(
+                entry.name.clone(),
+                NodeHealth {
+                    critical: entry.critical,
+                    ..NodeHealth::default()
+                },
+            );
+        }
         let deadline = Instant::now() + entry.ready_timeout;
         loop {
             drain(&line_rx, &mut console, &mut seen);
@@ -357,7 +449,10 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                 console.line(&format!("[cpr-launch] {} is up", entry.name));
                 break;
             }
-            let last = running.last_mut().map(|r| r.child.try_wait());
+            let last = running
+                .last_mut()
+                .and_then(|r| r.child.as_mut())
+                .map(|c| c.try_wait());
             if let Some(Ok(Some(status))) = last {
                 console.line(&format!(
                     "[cpr-launch] {} exited while starting ({status}); stopping the set",
@@ -381,7 +476,11 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
 
     let snapshot = Arc::new(Mutex::new(Snapshot::default()));
     let listener_stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    start_status_listener(Arc::clone(&snapshot), Arc::clone(&listener_stop));
+    start_status_listener(
+        Arc::clone(&snapshot),
+        Arc::clone(&health),
+        Arc::clone(&listener_stop),
+    );
     let started = Instant::now();
     let mut last_status = Instant::now();
     let mut code = 0;
@@ -398,27 +497,15 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
         }
         let mut died = None;
         for (i, node) in running.iter_mut().enumerate() {
-            if let Ok(Some(status)) = node.child.try_wait() {
+            if let Some(Ok(Some(status))) = node.child.as_mut().map(|c| c.try_wait()) {
                 died = Some((i, status));
                 break;
             }
         }
         if let Some((i, status)) = died {
-            let name = running[i].entry.name.clone();
-            if running[i].entry.restart {
-                console.line(&format!("[cpr-launch] {name} died ({status}): restarting"));
-                match spawn(&running[i].entry, &line_tx) {
-                    Ok(child) => {
-                        running[i].child = child;
-                        running[i].restarts += 1;
-                    }
-                    Err(e) => {
-                        console.line(&format!("[cpr-launch] {e}; stopping the set"));
-                        code = 1;
-                        break;
-                    }
-                }
-            } else {
+            let node = &mut running[i];
+            let name = node.entry.name.clone();
+            if node.entry.critical {
                 console.line(&format!(
                     "[cpr-launch] {name} died ({status}): stopping the set in safe order"
                 ));
@@ -426,11 +513,58 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                 code = 1;
                 break;
             }
+            node.child = None;
+            let why = status.to_string();
+            if node.entry.restart {
+                let delay = node.backoff.after_death(node.started_at.elapsed());
+                node.restart_at = Some(Instant::now() + delay);
+                console.line(&format!(
+                    "[cpr-launch] warning: {name} died ({why}); it is not critical to the loop, CPR goes on; restarting it in {:.1} s",
+                    delay.as_secs_f64()
+                ));
+            } else {
+                console.line(&format!(
+                    "[cpr-launch] warning: {name} died ({why}); it is not critical to the loop and not restarted"
+                ));
+            }
+            if let Ok(mut h) = health.lock() {
+                let entry = h.entry(name).or_default();
+                entry.last_death = Some(why);
+                entry.down = true;
+            }
+        }
+        for node in running.iter_mut() {
+            if node.restart_at.is_none_or(|at| Instant::now() < at) {
+                continue;
+            }
+            node.restart_at = None;
+            let name = node.entry.name.clone();
+            match spawn(&node.entry, &line_tx) {
+                Ok(child) => {
+                    node.child = Some(child);
+                    node.started_at = Instant::now();
+                    console.line(&format!("[cpr-launch] {name} restarted"));
+                    if let Ok(mut h) = health.lock() {
+                        let entry = h.entry(name).or_default();
+                        entry.restarts += 1;
+                        entry.down = false;
+                    }
+                }
+                Err(e) => {
+                    let delay = node.backoff.after_failed_start();
+                    node.restart_at = Some(Instant::now() + delay);
+                    console.line(&format!(
+                        "[cpr-launch] warning: {e}; trying again in {:.1} s",
+                        delay.as_secs_f64()
+                    ));
+                }
+            }
         }
         if last_status.elapsed() >= Duration::from_millis(if console.tty { 250 } else { 1000 }) {
             last_status = Instant::now();
             let snap = snapshot.lock().map(|s| s.clone()).unwrap_or_default();
-            console.status(&status_text(&snap, nut_travel_per_radian));
+            let h = health.lock().map(|h| h.clone()).unwrap_or_default();
+            console.status(&status_text(&snap, nut_travel_per_radian, &h));
         }
         std::thread::sleep(Duration::from_millis(20));
     }

@@ -7,7 +7,7 @@ use cpr_model::trajectory::compression::{
 use cpr_model::trajectory::feasibility::{
     check_compression, check_stroke, max_stroke_depth, DEPTH_RESOLUTION,
 };
-use cpr_model::trajectory::jog::{clamp_to_cylinder, move_to_target, Jog};
+use cpr_model::trajectory::jog::{clamp_to_cylinder, plan_to_target, Jog, TargetPlan};
 use cpr_model::trajectory::measure::{ContactDetector, Descent, StrokeMeter};
 use cpr_model::trajectory::paper::{paper_trajectory, PaperTrajectory};
 use cpr_model::trajectory::phase::{Phase, PhaseMachine, Request};
@@ -545,11 +545,15 @@ fn jog_is_limited_and_stays_in_the_cylinder() {
     assert!(jog.is_idle());
     // Targets are clamped into the cylinder.
     let far = Vector3::new(0.2, 0.0, 0.0);
-    let (mv, clamped) = move_to_target(&start, &far, 0.0, &limits, &cylinder).unwrap();
+    let (plan, clamped) = plan_to_target(&start, None, &far, 0.0, &limits, &cylinder).unwrap();
     assert!(clamped);
-    assert_eq!(mv.end().position, clamp_to_cylinder(&far, &cylinder));
-    assert!(move_to_target(
+    let TargetPlan::Path(path) = plan else {
+        panic!("{plan:?}")
+    };
+    assert_eq!(path.end().position, clamp_to_cylinder(&far, &cylinder));
+    assert!(plan_to_target(
         &start,
+        None,
         &Vector3::new(0.0, f64::INFINITY, 0.0),
         0.0,
         &limits,

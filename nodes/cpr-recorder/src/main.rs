@@ -14,8 +14,24 @@ async fn main() {
     let mut node =
         RosNode::start(recorder::node_spec()).unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
     let settings = Settings::from_node(&node).unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
-    let bag = BagWriter::create(&settings.output, settings.writer.clone())
-        .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+    let bag = if settings.append {
+        let (bag, recovered) = BagWriter::append(&settings.output, settings.writer.clone())
+            .unwrap_or_else(|e| exit_bad_input(PROGRAM, e));
+        if let Some(r) = recovered {
+            node.logger().warn(&format!(
+                "continuing the bag {} after an earlier recorder: {} file(s) recovered ({} rewritten), {} messages kept; writing {}",
+                settings.output.display(),
+                r.files.len(),
+                r.rewritten(),
+                r.message_count,
+                bag.files().last().map(|f| f.display().to_string()).unwrap_or_default()
+            ));
+        }
+        bag
+    } else {
+        BagWriter::create(&settings.output, settings.writer.clone())
+            .unwrap_or_else(|e| exit_bad_input(PROGRAM, e))
+    };
     let local = tokio::task::LocalSet::new();
     let code = local
         .run_until(recorder::run(&mut node, settings, bag))

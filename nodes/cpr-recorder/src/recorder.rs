@@ -37,6 +37,9 @@ pub fn parameter_declarations() -> Vec<ParameterDeclaration> {
         ParameterDeclaration::new("output", "")
             .description("bag directory to create (must not exist or be empty); empty: cpr_bag_<UTC time> in the working directory")
             .read_only(),
+        ParameterDeclaration::new("append", false)
+            .description("continue the bag in `output` if it exists (after recovering what a recorder that died left there), as a new split; false: `output` must not exist or be empty")
+            .read_only(),
         ParameterDeclaration::new("include", strings(&["/cpr/**", "/diagnostics", "/rosout"]))
             .description("topics to record: absolute names, '*' within a name segment, '**' across segments")
             .read_only(),
@@ -88,6 +91,8 @@ pub fn node_spec() -> NodeSpec {
 #[derive(Debug, Clone)]
 pub struct Settings {
     pub output: PathBuf,
+    /// Continue an existing bag (see the `append` parameter).
+    pub append: bool,
     pub filter: TopicFilter,
     pub writer: WriterOptions,
     pub flush_period: Duration,
@@ -134,8 +139,10 @@ impl Settings {
             chunk_size: integer("chunk_size")? as u64,
             ..WriterOptions::default()
         };
+        let append = matches!(node.parameter("append"), Some(ParamValue::Bool(true)));
         Ok(Settings {
             output,
+            append,
             filter,
             writer,
             flush_period: Duration::from_secs_f64(seconds("flush_period_s")?),

@@ -3,10 +3,12 @@
 
 use crate::node::{RosNode, StartupError};
 use crate::qos::TopicRole;
+use crate::qos_audit::Incompatibility;
 use crate::time;
 use cpr_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use cpr_msgs::std_msgs::Header;
 use ros2_client::Publisher;
+use std::sync::{Arc, Mutex};
 
 /// Level of a diagnostic status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -43,10 +45,36 @@ impl Status {
     }
 }
 
-/// Publisher of /diagnostics for one node.
+/// Publisher of /diagnostics for one node. Every message also carries the node's `qos`
+/// status: WARN naming each incompatible QoS match the runtime's audit found
+/// ([`crate::qos_audit`]), OK when there is none.
 pub struct Diagnostics {
     publisher: Publisher<DiagnosticArray>,
     node_name: String,
+    incompatibilities: Arc<Mutex<Vec<Incompatibility>>>,
+}
+
+/// The `qos` status for a set of findings.
+pub fn qos_status(found: &[Incompatibility]) -> Status {
+    match found {
+        [] => Status::new("qos", Level::Ok, "no incompatible QoS matches"),
+        [one, rest @ ..] => {
+            let message = if rest.is_empty() {
+                one.describe()
+            } else {
+                format!("{} (and {} more)", one.describe(), rest.len())
+            };
+            let mut status = Status::new("qos", Level::Warn, message);
+            for (i, f) in found.iter().enumerate() {
+                status = status
+                    .value(format!("{i}.topic"), &f.topic)
+                    .value(format!("{i}.policy"), &f.policy)
+                    .value(format!("{i}.other_guid"), &f.other)
+                    .value(format!("{i}.other_kind"), &f.other_kind);
+            }
+            status
+        }
+    }
 }
 
 impl Diagnostics {
@@ -56,11 +84,19 @@ impl Diagnostics {
         Ok(Diagnostics {
             publisher,
             node_name: node.identity.name.clone(),
+            incompatibilities: node.incompatibility_slot(),
         })
     }
 
-    /// The message for a set of statuses (exposed for tests and for the recorder).
+    /// The message for a set of statuses (exposed for tests and for the recorder), with the
+    /// `qos` status appended.
     pub fn message(&self, statuses: &[Status]) -> DiagnosticArray {
+        let found = self
+            .incompatibilities
+            .lock()
+            .map(|f| f.clone())
+            .unwrap_or_default();
+        let qos = qos_status(&found);
         DiagnosticArray {
             header: Header {
                 stamp: time::now(),
@@ -68,6 +104,7 @@ impl Diagnostics {
             },
             status: statuses
                 .iter()
+                .chain(std::iter::once(&qos))
                 .map(|s| DiagnosticStatus {
                     level: s.level as u8,
                     name: format!("{}: {}", self.node_name, s.component),

@@ -9,17 +9,20 @@
 
 pub mod diagnostics;
 pub mod environment;
+pub mod estop;
 pub mod joints;
 pub mod logging;
 pub mod node;
 pub mod params_bridge;
 pub mod qos;
+pub mod qos_audit;
 pub mod robot;
 pub mod shutdown;
 pub mod time;
 
 pub use diagnostics::{Diagnostics, Level, Status};
 pub use environment::{DdsEnvironment, DiscoveryRange};
+pub use estop::{EstopInput, EstopSample, EstopVotes};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};
 pub use qos::TopicRole;

@@ -107,3 +107,86 @@ impl Logger {
         self.log(Severity::Error, text)
     }
 }
+
+/// Forwards what RustDDS and ros2-client log (through the `log` crate) at WARN and above to
+/// `logger` (stderr and /rosout): their reports of refused matches, lost participants and
+/// failed writes would otherwise be lost. The first node of a process installs it; the same
+/// text is forwarded at most once every [`FORWARD_REPEAT`] (with a count of the repeats).
+pub fn forward_dds_log(logger: &Logger) {
+    let forwarder = FORWARDER.get_or_init(|| DdsLogForwarder {
+        logger: std::sync::Mutex::new(None),
+        seen: std::sync::Mutex::new(std::collections::HashMap::new()),
+    });
+    if let Ok(mut slot) = forwarder.logger.lock() {
+        if slot.is_none() {
+            *slot = Some(logger.clone());
+        }
+    }
+    if log::set_logger(forwarder).is_ok() {
+        log::set_max_level(log::LevelFilter::Warn);
+    }
+}
+
+/// How often the same forwarded text may repeat.
+pub const FORWARD_REPEAT: std::time::Duration = std::time::Duration::from_secs(10);
+
+static FORWARDER: std::sync::OnceLock<DdsLogForwarder> = std::sync::OnceLock::new();
+
+struct DdsLogForwarder {
+    logger: std::sync::Mutex<Option<Logger>>,
+    /// Per text: when it was last forwarded and how many times it came since.
+    seen: std::sync::Mutex<std::collections::HashMap<String, (std::time::Instant, u64)>>,
+}
+
+thread_local! {
+    /// Set while a forwarded line is being written: what the writing itself logs is dropped.
+    static FORWARDING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+impl log::Log for DdsLogForwarder {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::Level::Warn
+            && (metadata.target().starts_with("rustdds")
+                || metadata.target().starts_with("ros2_client"))
+    }
+
+    fn log(&self, record: &log::Record) {
+        if !self.enabled(record.metadata()) || FORWARDING.with(|f| f.get()) {
+            return;
+        }
+        let text = format!("{}: {}", record.target(), record.args());
+        let repeats = {
+            let Ok(mut seen) = self.seen.lock() else {
+                return;
+            };
+            let now = std::time::Instant::now();
+            if seen.len() > 1000 {
+                seen.retain(|_, (at, _)| now.duration_since(*at) < FORWARD_REPEAT);
+            }
+            let entry = seen.entry(text.clone()).or_insert((now, u64::MAX));
+            if entry.1 != u64::MAX && now.duration_since(entry.0) < FORWARD_REPEAT {
+                entry.1 += 1;
+                return;
+            }
+            let repeats = if entry.1 == u64::MAX { 0 } else { entry.1 };
+            *entry = (now, 0);
+            repeats
+        };
+        let Some(logger) = self.logger.lock().ok().and_then(|l| l.clone()) else {
+            return;
+        };
+        let text = if repeats > 0 {
+            format!("{text} (repeated {repeats} times)")
+        } else {
+            text
+        };
+        FORWARDING.with(|f| f.set(true));
+        match record.level() {
+            log::Level::Error => logger.error(&text),
+            _ => logger.warn(&text),
+        }
+        FORWARDING.with(|f| f.set(false));
+    }
+
+    fn flush(&self) {}
+}

@@ -5,14 +5,16 @@ use crate::environment::{DdsEnvironment, EnvironmentError};
 use crate::logging::Logger;
 use crate::params_bridge::{to_cpr_value, to_ros_value};
 use crate::qos::{service_profile, TopicRole};
+use crate::qos_audit::{self, Endpoint, EndpointKind, Incompatibility};
 use cpr_msgs::{RosMessage, RosService};
 use cpr_params::{
     configure_node, NodeIdentity, ParamValue, ParameterDeclaration, ParameterStore, RosArgs,
     SetupError, UndeclaredPolicy,
 };
+use ros2_client::dds::rustdds::{DomainParticipant, QosPolicies};
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Server, ServiceMapping,
-    ServiceTypeName, Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server,
+    ServiceMapping, ServiceTypeName, Subscription,
 };
 use serde::{de::DeserializeOwned, Serialize};
 use std::fmt;
@@ -94,6 +96,13 @@ pub struct RosNode {
     changes: Option<mpsc::UnboundedReceiver<ParameterChange>>,
     logger: Logger,
     spinner: Option<std::thread::JoinHandle<()>>,
+    /// Every reader and writer this node created through [`RosNode::publisher`] and
+    /// [`RosNode::subscription`], for the QoS audit.
+    endpoints: Arc<Mutex<Vec<Endpoint>>>,
+    /// What the QoS audit found last (see [`crate::qos_audit`]).
+    incompatibilities: Arc<Mutex<Vec<Incompatibility>>>,
+    audit_stop: Arc<std::sync::atomic::AtomicBool>,
+    audit: Option<std::thread::JoinHandle<()>>,
 }
 
 impl RosNode {
@@ -190,6 +199,18 @@ impl RosNode {
             .map_err(|e| StartupError::Dds(format!("spinner thread: {e}")))?;
         let level = configured.args.log_level;
         let logger = Logger::new(node.logging_handle(), &configured.identity, level);
+        crate::logging::forward_dds_log(&logger);
+        let endpoints = Arc::new(Mutex::new(Vec::new()));
+        let incompatibilities = Arc::new(Mutex::new(Vec::new()));
+        let audit_stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let audit = spawn_qos_audit(
+            context.domain_participant(),
+            Arc::clone(&endpoints),
+            Arc::clone(&incompatibilities),
+            Arc::clone(&audit_stop),
+            logger.clone(),
+        )
+        .map_err(|e| StartupError::Dds(format!("QoS audit thread: {e}")))?;
         Ok(RosNode {
             node,
             _context: context,
@@ -200,6 +221,10 @@ impl RosNode {
             changes: Some(change_rx),
             logger,
             spinner: Some(spinner_thread),
+            endpoints,
+            incompatibilities,
+            audit_stop,
+            audit: Some(audit),
         })
     }
 
@@ -266,9 +291,17 @@ impl RosNode {
         role: TopicRole,
     ) -> Result<Publisher<M>, StartupError> {
         let topic = self.topic::<M>(name, role)?;
-        self.node
+        let publisher = self
+            .node
             .create_publisher(&topic, Some(role.profile()))
-            .map_err(|e| StartupError::Dds(format!("publisher {name}: {e:?}")))
+            .map_err(|e| StartupError::Dds(format!("publisher {name}: {e:?}")))?;
+        self.remember(
+            publisher.guid(),
+            &topic,
+            EndpointKind::Writer,
+            &role.profile(),
+        );
+        Ok(publisher)
     }
 
     /// A subscription on `name` with the role's QoS.
@@ -277,10 +310,75 @@ impl RosNode {
         name: &str,
         role: TopicRole,
     ) -> Result<Subscription<M>, StartupError> {
+        self.subscription_with_qos(name, role, role.profile())
+    }
+
+    /// A subscription on `name` with an explicit reader QoS (the topic itself is created
+    /// with the role's profile).
+    pub fn subscription_with_qos<M: RosMessage + DeserializeOwned>(
+        &mut self,
+        name: &str,
+        role: TopicRole,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, StartupError> {
         let topic = self.topic::<M>(name, role)?;
-        self.node
-            .create_subscription(&topic, Some(role.profile()))
-            .map_err(|e| StartupError::Dds(format!("subscription {name}: {e:?}")))
+        let subscription = self
+            .node
+            .create_subscription(&topic, Some(qos.clone()))
+            .map_err(|e| StartupError::Dds(format!("subscription {name}: {e:?}")))?;
+        self.remember(subscription.guid(), &topic, EndpointKind::Reader, &qos);
+        Ok(subscription)
+    }
+
+    fn remember(
+        &self,
+        guid: ros2_client::dds::rustdds::GUID,
+        topic: &ros2_client::dds::rustdds::Topic,
+        kind: EndpointKind,
+        qos: &QosProfile,
+    ) {
+        use ros2_client::dds::rustdds::TopicDescription;
+        if let Ok(mut endpoints) = self.endpoints.lock() {
+            endpoints.push(Endpoint {
+                guid: guid.to_bytes(),
+                dds_topic: topic.name(),
+                kind,
+                qos: QosPolicies::from(qos),
+            });
+        }
+    }
+
+    /// The writers discovery reports on a topic (ROS name, e.g. `/cpr/estop`), other
+    /// participants' only.
+    pub fn remote_writers(&self, topic: &str) -> Vec<Endpoint> {
+        let dds = dds_topic_name(topic);
+        remote_endpoints(&self._context.domain_participant())
+            .into_iter()
+            .filter(|e| e.kind == EndpointKind::Writer && e.dds_topic == dds)
+            .collect()
+    }
+
+    /// The first 12 bytes of this node's participant GUID (its GUID prefix): the prefix of
+    /// every endpoint of this process's participant.
+    pub fn participant_prefix(&self) -> [u8; 12] {
+        use ros2_client::dds::rustdds::RTPSEntity;
+        let bytes = self._context.domain_participant().guid().to_bytes();
+        let mut prefix = [0u8; 12];
+        prefix.copy_from_slice(&bytes[..12]);
+        prefix
+    }
+
+    /// The incompatible QoS matches found by the last audit (see [`crate::qos_audit`]).
+    pub fn qos_incompatibilities(&self) -> Vec<Incompatibility> {
+        self.incompatibilities
+            .lock()
+            .map(|v| v.clone())
+            .unwrap_or_default()
+    }
+
+    /// A handle on the audit's findings, for the diagnostics publisher.
+    pub(crate) fn incompatibility_slot(&self) -> Arc<Mutex<Vec<Incompatibility>>> {
+        Arc::clone(&self.incompatibilities)
     }
 
     /// A service server on `name` for service type `S`.
@@ -321,11 +419,78 @@ impl RosNode {
     /// Stops the spinner and drops the node and its DDS participant, so that RustDDS
     /// announces the departure to the other participants.
     pub fn shutdown(mut self) {
+        self.audit_stop
+            .store(true, std::sync::atomic::Ordering::Release);
+        if let Some(handle) = self.audit.take() {
+            handle.thread().unpark();
+            let _ = handle.join();
+        }
         self.node.stop_spinner();
         if let Some(handle) = self.spinner.take() {
             let _ = handle.join();
         }
     }
+}
+
+/// `/cpr/estop` → `rt/cpr/estop`.
+fn dds_topic_name(ros_topic: &str) -> String {
+    format!("rt/{}", ros_topic.trim_start_matches('/'))
+}
+
+/// Every reader and writer discovery knows of other participants.
+fn remote_endpoints(participant: &DomainParticipant) -> Vec<Endpoint> {
+    let readers = participant
+        .discovered_readers()
+        .into_iter()
+        .map(|r| Endpoint {
+            guid: r.reader_proxy.remote_reader_guid.to_bytes(),
+            dds_topic: r.subscription_topic_data.topic_name().clone(),
+            kind: EndpointKind::Reader,
+            qos: r.subscription_topic_data.qos(),
+        });
+    let writers = participant
+        .discovered_writers()
+        .into_iter()
+        .map(|w| Endpoint {
+            guid: w.writer_proxy.remote_writer_guid.to_bytes(),
+            dds_topic: w.publication_topic_data.topic_name.clone(),
+            kind: EndpointKind::Writer,
+            qos: w.publication_topic_data.qos(),
+        });
+    readers.chain(writers).collect()
+}
+
+/// The QoS audit: once a second, our endpoints against discovery; new findings logged once.
+fn spawn_qos_audit(
+    participant: DomainParticipant,
+    endpoints: Arc<Mutex<Vec<Endpoint>>>,
+    found: Arc<Mutex<Vec<Incompatibility>>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    logger: Logger,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name("qos-audit".into())
+        .spawn(move || {
+            let mut reported: Vec<Incompatibility> = Vec::new();
+            while !stop.load(std::sync::atomic::Ordering::Acquire) {
+                std::thread::park_timeout(std::time::Duration::from_secs(1));
+                if stop.load(std::sync::atomic::Ordering::Acquire) {
+                    break;
+                }
+                let ours = endpoints.lock().map(|e| e.clone()).unwrap_or_default();
+                let now = qos_audit::incompatibilities(&ours, &remote_endpoints(&participant));
+                for finding in now.iter().filter(|f| !reported.contains(f)) {
+                    logger.warn(&finding.describe());
+                }
+                for gone in reported.iter().filter(|f| !now.contains(f)) {
+                    logger.info(&format!("resolved: {}", gone.describe()));
+                }
+                reported.clone_from(&now);
+                if let Ok(mut slot) = found.lock() {
+                    *slot = now;
+                }
+            }
+        })
 }
 
 /// `sensor_msgs/msg/JointState` → (`sensor_msgs`, `JointState`).

@@ -21,7 +21,7 @@ use cpr_params::{ParamValue, ParameterDeclaration, UndeclaredPolicy};
 use cpr_ros::joints::screw_values;
 use cpr_ros::{
     exit_bad_input, robot_model, robot_parameter_declarations, shutdown_signal, time, Diagnostics,
-    Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
+    EstopInput, EstopVotes, Level, NodeSpec, RosNode, StartupError, Status, TopicRole, Wire,
 };
 use cpr_supervisor::aggregate::{self, Aggregator};
 use cpr_supervisor::estimate::{linearise, tracking_error, ForceEstimator, Linearisation};
@@ -191,7 +191,8 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     let positions = node.subscription::<PointStamped>("platform_position", TopicRole::Stream)?;
     let status = node.subscription::<CprStatus>("status", TopicRole::Latched)?;
     let diagnostics_in = node.subscription::<DiagnosticArray>("/diagnostics", TopicRole::Event)?;
-    let estop_in = node.subscription::<Bool>("estop", TopicRole::Latched)?;
+    let estop_in = EstopInput::new(node, "estop")?;
+    let mut estop_votes = EstopVotes::default();
     let estop = node.publisher::<Bool>("estop", TopicRole::Latched)?;
     let aggregate_out = node.publisher::<DiagnosticArray>("/diagnostics_agg", TopicRole::Event)?;
     let reset = node.service::<Trigger>("~/reset")?;
@@ -226,7 +227,7 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
     let pos_stream = positions.async_stream();
     let status_stream = status.async_stream();
     let diag_stream = diagnostics_in.async_stream();
-    let estop_stream = estop_in.async_stream();
+    let estop_stream = estop_in.stream();
     let reset_stream = reset.receive_request_stream();
     tokio::pin!(
         js_stream,
@@ -304,10 +305,10 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                     }
                 }
             }
-            Some(received) = estop_stream.next() => {
-                if let Ok((message, _)) = received {
-                    estop_on_bus = message.data;
-                    if !message.data && monitor.trip().is_some() {
+            Some(sample) = estop_stream.next() => {
+                if estop_votes.observe(sample) {
+                    estop_on_bus = estop_votes.asserted();
+                    if !sample.asserted && monitor.trip().is_some() {
                         // Someone else released it while we are tripped: latched means latched.
                         let _ = estop.publish(estop_message(true));
                         log.warn("e-stop released by another node while the supervisor is tripped: asserted again (use ~/reset)");
@@ -369,7 +370,13 @@ async fn run(node: &mut RosNode, model: RobotModel) -> Result<(), StartupError> 
                 }
                 log.info(&format!("parameter {} = {}", change.name, change.value));
             }
-            _ = report.tick() => publish_report = true,
+            _ = report.tick() => {
+                for (writer, asserted) in estop_in.prune(node, &mut estop_votes) {
+                    log.info(&format!("e-stop writer {} left the graph (it said {asserted})", cpr_ros::qos_audit::guid_text(&writer)));
+                }
+                estop_on_bus = estop_votes.asserted();
+                publish_report = true;
+            }
             // Last: messages that queued up while this process was not scheduled are taken
             // in before the next check.
             _ = checks.tick() => {

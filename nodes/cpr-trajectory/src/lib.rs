@@ -10,7 +10,7 @@ use cpr_model::trajectory::compression::{
     CompressionMode, CompressionPlan, CompressionSample, CompressionSettings, SegmentKind,
 };
 use cpr_model::trajectory::feasibility::{check_compression, check_path, check_position};
-use cpr_model::trajectory::jog::{in_cylinder, move_to_target, Jog};
+use cpr_model::trajectory::jog::{in_cylinder, plan_to_target, Jog, TargetPath, TargetPlan};
 use cpr_model::trajectory::measure::{ContactDetector, Descent, StrokeMeter};
 use cpr_model::trajectory::paper::{PaperTrajectory, PERIOD};
 use cpr_model::trajectory::phase::{Phase, PhaseMachine, Request};
@@ -90,12 +90,16 @@ impl Default for Config {
     }
 }
 
+// One value held in the driver, replaced on events: boxing the larger variants would only add
+// allocations.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum Motion {
     /// Nothing commanded yet (the platform position is unknown).
     Nothing,
     Hold(Vector3<f64>),
-    Move(Move),
+    /// A teleop path or a repositioning move.
+    Move(TargetPath),
     Jog {
         jog: Jog,
         last_command: f64,
@@ -171,6 +175,8 @@ pub struct Driver {
     in_contact: bool,
     auto: Auto,
     retract_pending: bool,
+    /// A teleop target that waits for the jog in progress to come to rest.
+    pending_target: Option<Vector3<f64>>,
     events: Vec<(EventLevel, String)>,
 }
 
@@ -219,6 +225,7 @@ impl Driver {
             in_contact: false,
             auto,
             retract_pending: false,
+            pending_target: None,
             events: Vec::new(),
         }
     }
@@ -304,6 +311,7 @@ impl Driver {
             let hold = self.current().map(|s| s.position);
             self.motion = hold.map_or(Motion::Nothing, Motion::Hold);
             self.retract_pending = false;
+            self.pending_target = None;
             self.auto = if self.auto == Auto::Off {
                 Auto::Off
             } else {
@@ -331,6 +339,7 @@ impl Driver {
         self.motion = Motion::Nothing;
         self.last = None;
         self.retract_pending = false;
+        self.pending_target = None;
         self.event(
             EventLevel::Error,
             format!("stopped: {reason}; no setpoints until reset (the controller holds)"),
@@ -554,7 +563,7 @@ impl Driver {
             sample_move(&mv, 0.005),
             self.config.min_conditioning_index,
         ) {
-            Ok(()) => self.motion = Motion::Move(mv),
+            Ok(()) => self.motion = Motion::Move(TargetPath::single(mv)),
             Err(e) => {
                 self.motion = Motion::Hold(from.position);
                 self.event(
@@ -661,18 +670,36 @@ impl Driver {
         Ok(())
     }
 
-    /// /cpr/teleop/target: move there (clamped into the usable cylinder). Ok(clamped).
+    /// /cpr/teleop/target: move there (clamped into the usable cylinder), on a path whose
+    /// every sample stays in the cylinder, also when the target arrives mid-move
+    /// ([`plan_to_target`]). Ok(clamped).
     pub fn teleop_target(&mut self, t: f64, target: Vector3<f64>) -> Result<bool, String> {
         if !target.iter().all(|c| c.is_finite()) {
             return Err("teleop target rejected: NaN or infinite coordinate".into());
         }
         self.teleop_allowed()?;
-        let (Some(from), Some(cylinder)) = (self.current(), self.cylinder) else {
+        let (Some(last), Some(cylinder)) = (self.current(), self.cylinder) else {
             return Err("teleop ignored".into());
         };
-        let (mv, clamped) =
-            move_to_target(&from, &target, t, &self.config.teleop_limits, &cylinder)?;
-        self.motion = Motion::Move(mv);
+        let (from, current) = match &self.motion {
+            Motion::Move(path) => (path.sample(t), Some(*path)),
+            _ => (last, None),
+        };
+        let limits = self.config.teleop_limits;
+        let (plan, clamped) =
+            plan_to_target(&from, current.as_ref(), &target, t, &limits, &cylinder)?;
+        match plan {
+            TargetPlan::Path(path) => {
+                self.motion = Motion::Move(path);
+                self.pending_target = None;
+            }
+            TargetPlan::StopFirst => {
+                if let Motion::Jog { jog, .. } = &mut self.motion {
+                    jog.halt();
+                }
+                self.pending_target = Some(target);
+            }
+        }
         self.machine_unlock();
         Ok(clamped)
     }
@@ -696,6 +723,7 @@ impl Driver {
             jog.command(velocity)?;
             *last_command = t;
         }
+        self.pending_target = None;
         self.machine_unlock();
         Ok(())
     }
@@ -718,7 +746,7 @@ impl Driver {
         let sample = match &mut self.motion {
             Motion::Nothing => None,
             Motion::Hold(p) => Some(MotionSample::at_rest(*p)),
-            Motion::Move(mv) => Some(mv.sample(t)),
+            Motion::Move(path) => Some(path.sample(t)),
             Motion::Jog { jog, last_command } => {
                 if t - *last_command > jog_timeout {
                     jog.halt();
@@ -749,9 +777,15 @@ impl Driver {
                 self.retract_now(t);
             }
         }
-        if let Motion::Move(mv) = &self.motion {
-            if mv.is_done(t) {
-                self.motion = Motion::Hold(mv.end().position);
+        if let Motion::Move(path) = &self.motion {
+            if path.is_done(t) {
+                self.motion = Motion::Hold(path.end().position);
+            }
+        }
+        if let (Some(target), Motion::Jog { jog, .. }) = (self.pending_target, &self.motion) {
+            if jog.is_idle() {
+                self.pending_target = None;
+                let _ = self.teleop_target(t, target);
             }
         }
         sample

@@ -13,7 +13,7 @@ use cpr_model::trajectory::phase::Request;
 use cpr_model::{RobotModel, RobotParams};
 use cpr_msgs::cpr::{SetMode, SetModeResponse};
 use cpr_msgs::geometry_msgs::{Point, PointStamped, Twist, Vector3 as MsgVector3};
-use cpr_msgs::std_msgs::{Bool, Header};
+use cpr_msgs::std_msgs::Header;
 use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
 use cpr_msgs::{ControllerState, CprStatus, TaskSetpoint};
 use cpr_params::{ParamValue, ParameterDeclaration, UndeclaredPolicy};
@@ -283,7 +283,9 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
     let status_pub = node.publisher::<CprStatus>("status", TopicRole::Latched)?;
     let positions = node.subscription::<PointStamped>("platform_position", TopicRole::Stream)?;
     let controller = node.subscription::<ControllerState>("controller_state", TopicRole::Stream)?;
-    let estop = node.subscription::<Bool>("estop", TopicRole::Latched)?;
+    let estop = cpr_ros::EstopInput::new(node, "estop")?;
+    let mut estop_votes = cpr_ros::EstopVotes::default();
+    let mut estop_pruned_at = f64::NEG_INFINITY;
     let teleop_target = node.subscription::<PointStamped>("teleop/target", TopicRole::Event)?;
     let teleop_velocity = node.subscription::<Twist>("teleop/cmd_vel", TopicRole::Stream)?;
     let triggers = trigger_servers(node)?;
@@ -358,8 +360,20 @@ async fn run(node: &mut RosNode, mut driver: Driver) -> Result<(), cpr_ros::Star
                 driver.loop_lost(t, &reason);
             }
         }
-        while let Ok(Some((msg, _))) = estop.take() {
-            driver.estop(t, msg.data);
+        for sample in estop.take_all() {
+            if estop_votes.observe(sample) {
+                driver.estop(t, estop_votes.asserted());
+            }
+        }
+        if now - estop_pruned_at >= 1.0 {
+            estop_pruned_at = now;
+            for (writer, asserted) in estop.prune(node, &mut estop_votes) {
+                log.info(&format!(
+                    "e-stop writer {} left the graph (it said {asserted})",
+                    cpr_ros::qos_audit::guid_text(&writer)
+                ));
+                driver.estop(t, estop_votes.asserted());
+            }
         }
         while let Ok(Some((msg, _))) = teleop_target.take() {
             match driver.teleop_target(t, to_vector(&msg.point)) {

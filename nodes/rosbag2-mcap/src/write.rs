@@ -9,6 +9,8 @@ use std::sync::Arc;
 
 use mcap::records::{MessageHeader, Metadata};
 
+use crate::read::read_summary;
+use crate::recover::{recover, RecoverReport};
 use crate::yaml::{metadata_body, span, write_metadata_yaml, FileMeta};
 use crate::{bag_name, BagError, BagSummary, FileInfo, TopicId, TopicInfo, WriterOptions};
 
@@ -288,6 +290,110 @@ impl BagWriter {
         Ok(writer)
     }
 
+    /// Continues the bag in `dir`: a missing or empty directory is created as by
+    /// [`BagWriter::create`]; a bag that a writer left behind (also one killed with -9) is
+    /// first recovered ([`crate::recover`]: every complete chunk kept, summaries written),
+    /// then written on in a new file `<dirname>_<n>.mcap` after its files, as a new split:
+    /// metadata.yaml lists the old files and the new ones, with the topics of all of them.
+    /// Returns the writer and what recovery did (`None` for a new bag).
+    pub fn append(
+        dir: &Path,
+        options: WriterOptions,
+    ) -> Result<(BagWriter, Option<RecoverReport>), BagError> {
+        let empty = match std::fs::read_dir(dir) {
+            Ok(mut entries) => entries.next().is_none(),
+            Err(_) => !dir.exists(),
+        };
+        if empty {
+            return Ok((BagWriter::create(dir, options)?, None));
+        }
+        let report = recover(dir)?;
+        let mut writer = BagWriter {
+            dir: dir.to_path_buf(),
+            name: bag_name(dir),
+            options,
+            topics: Vec::new(),
+            by_name: HashMap::new(),
+            file: None,
+            done: Vec::new(),
+            message_count: 0,
+            failed: None,
+            finished: false,
+        };
+        for file in report.files.iter().filter(|f| f.skipped.is_none()) {
+            let summary = read_summary(&file.path)
+                .map_err(|e| BagError::new(&file.path, format!("after recovery: {e}")))?
+                .ok_or_else(|| BagError::new(&file.path, "after recovery: no summary"))?;
+            let mut counts = Vec::new();
+            for (channel, topic) in &summary.channels {
+                let id = writer.register(topic)?;
+                if counts.len() <= id.0 as usize {
+                    counts.resize(id.0 as usize + 1, 0);
+                }
+                counts[id.0 as usize] += summary
+                    .stats
+                    .channel_message_counts
+                    .get(channel)
+                    .copied()
+                    .unwrap_or(0);
+            }
+            let stats = &summary.stats;
+            let (start_ns, end_ns) = if stats.message_count > 0 {
+                (stats.message_start_time, stats.message_end_time)
+            } else {
+                (0, 0)
+            };
+            let rel = file
+                .path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or_default()
+                .to_string();
+            writer.message_count += stats.message_count;
+            writer.done.push(DoneFile {
+                meta: FileMeta {
+                    rel,
+                    start_ns,
+                    end_ns,
+                    count: stats.message_count,
+                },
+                path: file.path.clone(),
+                bytes: file.bytes_after,
+                counts,
+            });
+        }
+        writer.file = Some(writer.open_file(writer.next_index())?);
+        writer.write_yaml()?;
+        Ok((writer, Some(report)))
+    }
+
+    /// A topic known from an earlier file of the bag (no file open yet).
+    fn register(&mut self, topic: &TopicInfo) -> Result<TopicId, BagError> {
+        if let Some(&id) = self.by_name.get(&topic.name) {
+            return Ok(id);
+        }
+        let id = TopicId(
+            u16::try_from(self.topics.len())
+                .map_err(|_| BagError::new(&self.dir, "more than 65535 topics in one bag"))?,
+        );
+        self.topics.push(topic.clone());
+        self.by_name.insert(topic.name.clone(), id);
+        Ok(id)
+    }
+
+    /// The number of the next file: after the finished ones, skipping names that exist.
+    fn next_index(&self) -> usize {
+        let mut index = self.done.len();
+        while self
+            .dir
+            .join(format!("{}_{index}.mcap", self.name))
+            .exists()
+        {
+            index += 1;
+        }
+        index
+    }
+
     fn open_file(&self, index: usize) -> Result<FileWriter, BagError> {
         let rel = format!("{}_{index}.mcap", self.name);
         let mut f = FileWriter::create(&self.dir.join(&rel), &rel, &self.options)?;
@@ -436,7 +542,7 @@ impl BagWriter {
         let f = self.file.take().expect("open");
         self.close_file(f)?;
         self.write_yaml()?;
-        self.file = Some(self.open_file(self.done.len())?);
+        self.file = Some(self.open_file(self.next_index())?);
         Ok(())
     }
 

@@ -123,3 +123,77 @@ fn recover_a_file_killed_before_its_first_chunk() {
     assert!(r.damage().is_none());
     assert_eq!(read_metadata_yaml(&dir).unwrap().message_count, 0);
 }
+
+#[test]
+fn append_after_a_kill_recovers_and_continues_the_bag_as_a_new_split() {
+    // A recorder killed mid-file, then started again on the same directory (as the launcher
+    // restarts it): the dead one's flushed messages are kept and the new ones follow in a
+    // new file; metadata.yaml lists both; a reader sees one bag.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let mut w = BagWriter::create(&dir, WriterOptions::default()).unwrap();
+    let mut flushed = 0;
+    let first = write_stream(&mut w, 1000, 250, |_, n| flushed = n);
+    std::mem::forget(w); // kill -9 after the last flush: the tail after it is lost
+    let (mut w, report) = BagWriter::append(&dir, WriterOptions::default()).unwrap();
+    let report = report.expect("an existing bag is recovered");
+    assert_eq!(report.message_count, flushed as u64);
+    assert_eq!(w.message_count(), flushed as u64);
+    // The new recorder writes the same topics on (plus a new one) from where time goes on.
+    let second = write_stream(&mut w, 500, 0, |_, _| {});
+    let extra = w
+        .add_topic(&common::topic::<cpr_msgs::std_msgs::Bool>(
+            "/cpr/estop",
+            true,
+        ))
+        .unwrap();
+    w.write(
+        extra,
+        0,
+        T0 + 2_000_000_000,
+        T0 + 2_000_000_000,
+        &[0, 1, 0, 0, 1],
+    )
+    .unwrap();
+    let summary = w.finish().unwrap();
+    assert_eq!(
+        summary.message_count,
+        flushed as u64 + second.len() as u64 + 1
+    );
+    let m = read_metadata_yaml(&dir).unwrap();
+    assert_eq!(m.relative_file_paths, vec!["run_0.mcap", "run_1.mcap"]);
+    assert_eq!(m.message_count, summary.message_count);
+    let joint_count = m
+        .topics
+        .iter()
+        .find(|(t, _)| t.name == "/cpr/joint_states")
+        .map(|(_, n)| *n);
+    let expected_joints = first[..flushed]
+        .iter()
+        .chain(&second)
+        .filter(|e| e.topic == "/cpr/joint_states")
+        .count() as u64;
+    assert_eq!(joint_count, Some(expected_joints));
+    assert!(m
+        .topics
+        .iter()
+        .any(|(t, n)| t.name == "/cpr/estop" && *n == 1));
+    let (got, damage) = read_all(&dir);
+    assert!(damage.is_none(), "{damage:?}");
+    assert_eq!(got.len() as u64, summary.message_count);
+    assert_eq!(got[..flushed], first[..flushed]);
+    assert_eq!(got[flushed..flushed + second.len()], second[..]);
+}
+
+#[test]
+fn append_to_a_missing_or_empty_directory_starts_a_new_bag() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (w, report) = BagWriter::append(&tmp.path().join("new"), WriterOptions::default()).unwrap();
+    assert!(report.is_none());
+    w.finish().unwrap();
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let (w, report) = BagWriter::append(&empty, WriterOptions::default()).unwrap();
+    assert!(report.is_none());
+    assert_eq!(w.files()[0].file_name().unwrap(), "empty_0.mcap");
+}

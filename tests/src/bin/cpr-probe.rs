@@ -39,7 +39,7 @@ fn role_for(topic: &str) -> TopicRole {
         "joint_states" => TopicRole::Sensor,
         "effort_command" => TopicRole::Command,
         "status" | "estop" => TopicRole::Latched,
-        "target" | "diagnostics" => TopicRole::Event,
+        "target" | "diagnostics" | "rosout" => TopicRole::Event,
         _ => TopicRole::Stream,
     }
 }
@@ -324,6 +324,7 @@ macro_rules! by_type {
             "cpr_msgs/msg/ControllerState" => $f::<ControllerState>($($args),*).await,
             "cpr_msgs/msg/CprStatus" => $f::<CprStatus>($($args),*).await,
             "diagnostic_msgs/msg/DiagnosticArray" => $f::<DiagnosticArray>($($args),*).await,
+            "rcl_interfaces/msg/Log" => $f::<cpr_msgs::rcl_interfaces::Log>($($args),*).await,
             other => exit_bad_input(PROGRAM, format!("message type {other} is not supported")),
         }
     };

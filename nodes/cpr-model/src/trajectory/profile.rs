@@ -184,14 +184,16 @@ impl Hermite7 {
     pub fn eval(&self, t: f64) -> [f64; 4] {
         let tt = self.duration;
         let u = (t / tt).clamp(0.0, 1.0);
+        let c = &self.c;
+        // Horner's scheme for x(u) and its first three derivatives in u.
         let mut out = [0.0; 4];
-        for (k, &ck) in self.c.iter().enumerate() {
-            for (order, slot) in out.iter_mut().enumerate() {
-                if k >= order {
-                    let falling: f64 = (0..order).map(|i| (k - i) as f64).product();
-                    *slot += ck * falling * u.powi((k - order) as i32);
-                }
+        for (order, slot) in out.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            for k in (order..8).rev() {
+                let falling: f64 = (0..order).map(|i| (k - i) as f64).product();
+                acc = acc * u + c[k] * falling;
             }
+            *slot = acc;
         }
         [
             out[0],

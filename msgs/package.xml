@@ -3,13 +3,14 @@
 <package format="3">
   <name>cpr_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of the 3-PUU chest-compression (CPR) robot.</description>
+  <description>Messages, services and actions of the 3-PUU chest-compression (CPR) robot.</description>
   <maintainer email="cpr-robot@example.org">CPR robot maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <depend>action_msgs</depend>
   <depend>builtin_interfaces</depend>
   <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>

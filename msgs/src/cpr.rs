@@ -1,8 +1,11 @@
-//! `cpr_msgs`: this project's interface package (the `.msg` / `.srv` files in
-//! `msg/` and `srv/` of this folder). SI units; frame `cpr_base` (REP 103, z up).
+//! `cpr_msgs`: this project's interface package (the `.msg` / `.srv` / `.action` files
+//! in `msg/`, `srv/` and `action/` of this folder). SI units; frame `cpr_base` (REP 103,
+//! z up).
 
+use crate::builtin_interfaces::Time;
 use crate::geometry_msgs::{Point, Vector3};
 use crate::std_msgs::Header;
+use crate::unique_identifier_msgs::UUID;
 use serde::{Deserialize, Serialize};
 
 /// `cpr_msgs/msg/TaskSetpoint` on `/cpr/task_setpoint`: desired platform position
@@ -132,4 +135,153 @@ crate::ros_service!(
     "cpr_msgs/srv/SetMode",
     SetModeRequest,
     SetModeResponse
+);
+
+/// `cpr_msgs/action/Compress` goal: one CPR run. Zero rate or depth keeps the current
+/// setting; zero duration or count means no such limit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressGoal {
+    /// One of `CprStatus::MODE_*`.
+    pub mode: String,
+    /// Compressions per minute (1/min).
+    pub rate_per_min: f64,
+    /// Compression depth (m).
+    pub depth_m: f64,
+    /// Stop after this long (s).
+    pub duration_s: f64,
+    /// Stop after this many compressions.
+    pub compressions: u32,
+}
+crate::ros_message!(CompressGoal, "cpr_msgs/action/Compress_Goal");
+
+/// `cpr_msgs/action/Compress` result.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressResult {
+    /// True when the run ended as the goal asked (duration or count reached).
+    pub success: bool,
+    /// Why it ended: one of `REASON_*`, or `REASON_FAULT_PREFIX` / `REASON_REFUSED_PREFIX`
+    /// and a description.
+    pub reason: String,
+    pub compressions_done: u32,
+    /// Length of the run (s).
+    pub duration_s: f64,
+    /// Mean measured rate (1/min).
+    pub mean_rate_per_min: f64,
+    /// Mean measured depth (m).
+    pub mean_depth_m: f64,
+}
+crate::ros_message!(CompressResult, "cpr_msgs/action/Compress_Result");
+
+impl CompressResult {
+    pub const REASON_COMPLETED: &'static str = "completed";
+    pub const REASON_CANCELED: &'static str = "canceled";
+    pub const REASON_ESTOP: &'static str = "e-stop";
+    pub const REASON_FAULT_PREFIX: &'static str = "fault: ";
+    pub const REASON_REFUSED_PREFIX: &'static str = "refused: ";
+}
+
+/// `cpr_msgs/action/Compress` feedback.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressFeedback {
+    /// One of `CprStatus::PHASE_*`.
+    pub phase: String,
+    pub compressions_done: u32,
+    /// Measured rate (1/min).
+    pub rate_per_min: f64,
+    /// Measured depth of the last compression (m).
+    pub depth_m: f64,
+    /// Time to the next ventilation pause (s).
+    pub next_pause_in_s: f64,
+    pub compressions_until_pause: u32,
+}
+crate::ros_message!(CompressFeedback, "cpr_msgs/action/Compress_Feedback");
+
+/// Request of `<action>/_action/send_goal`: a new goal and the id the client gave it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressSendGoalRequest {
+    pub goal_id: UUID,
+    pub goal: CompressGoal,
+}
+crate::ros_message!(
+    CompressSendGoalRequest,
+    "cpr_msgs/action/Compress_SendGoal_Request"
+);
+
+/// Response of `<action>/_action/send_goal`: accepted or not, and when.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct CompressSendGoalResponse {
+    pub accepted: bool,
+    pub stamp: Time,
+}
+crate::ros_message!(
+    CompressSendGoalResponse,
+    "cpr_msgs/action/Compress_SendGoal_Response"
+);
+
+/// `cpr_msgs/action/Compress_SendGoal`, the service `<action>/_action/send_goal`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct CompressSendGoal;
+crate::ros_service!(
+    CompressSendGoal,
+    "cpr_msgs/action/Compress_SendGoal",
+    CompressSendGoalRequest,
+    CompressSendGoalResponse
+);
+
+/// Request of `<action>/_action/get_result`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct CompressGetResultRequest {
+    pub goal_id: UUID,
+}
+crate::ros_message!(
+    CompressGetResultRequest,
+    "cpr_msgs/action/Compress_GetResult_Request"
+);
+
+/// Response of `<action>/_action/get_result`: the final `action_msgs::GoalStatus`
+/// `STATUS_*` and the result.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressGetResultResponse {
+    pub status: i8,
+    pub result: CompressResult,
+}
+crate::ros_message!(
+    CompressGetResultResponse,
+    "cpr_msgs/action/Compress_GetResult_Response"
+);
+
+/// `cpr_msgs/action/Compress_GetResult`, the service `<action>/_action/get_result`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct CompressGetResult;
+crate::ros_service!(
+    CompressGetResult,
+    "cpr_msgs/action/Compress_GetResult",
+    CompressGetResultRequest,
+    CompressGetResultResponse
+);
+
+/// Published on `<action>/_action/feedback`: feedback and its goal's id.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressFeedbackMessage {
+    pub goal_id: UUID,
+    pub feedback: CompressFeedback,
+}
+crate::ros_message!(
+    CompressFeedbackMessage,
+    "cpr_msgs/action/Compress_FeedbackMessage"
+);
+
+/// `cpr_msgs/action/Compress`: run CPR compressions until a duration or a count is
+/// reached, with feedback of the measured rate and depth.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct Compress;
+crate::ros_action!(
+    Compress,
+    "cpr_msgs/action/Compress",
+    CompressGoal,
+    CompressResult,
+    CompressFeedback,
+    CompressSendGoal,
+    CompressGetResult,
+    CompressFeedbackMessage
 );

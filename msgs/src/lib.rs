@@ -8,16 +8,19 @@
 //! A test parses each `.msg` text and holds the Rust fields against it.
 //!
 //! Modules follow the ROS packages: [`builtin_interfaces`], [`std_msgs`],
-//! [`sensor_msgs`], [`geometry_msgs`], [`diagnostic_msgs`], [`rcl_interfaces`],
-//! [`std_srvs`], and [`cpr`] for this project's package `cpr_msgs`.
+//! [`sensor_msgs`], [`geometry_msgs`], [`tf2_msgs`], [`rosgraph_msgs`],
+//! [`unique_identifier_msgs`], [`service_msgs`], [`diagnostic_msgs`],
+//! [`rcl_interfaces`], [`action_msgs`], [`lifecycle_msgs`], [`std_srvs`], and [`cpr`]
+//! for this project's package `cpr_msgs`.
 //!
-//! Each message type implements [`RosMessage`]: its ROS 2 name, its DDS type name and
-//! its full definition text for MCAP schemas (encoding `ros2msg`). Each service
-//! implements [`RosService`].
+//! Each message type implements [`RosMessage`]: its ROS 2 name, its DDS type name, its
+//! full definition text for MCAP schemas (encoding `ros2msg`) and its RIHS01 type hash
+//! ([`type_hash`]). Each service implements [`RosService`], each action [`RosAction`].
 //!
 //! Feature `cdr` adds the module `cdr`: whole CDR payloads (encapsulation
 //! header and body) through `cdr-encoding`. Without it the crate depends on serde only.
 
+pub mod action_msgs;
 pub mod builtin_interfaces;
 #[cfg(feature = "cdr")]
 pub mod cdr;
@@ -25,10 +28,16 @@ pub mod cpr;
 pub mod definition;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
+pub mod lifecycle_msgs;
 pub mod rcl_interfaces;
+pub mod rosgraph_msgs;
 pub mod sensor_msgs;
+pub mod service_msgs;
 pub mod std_msgs;
 pub mod std_srvs;
+pub mod tf2_msgs;
+pub mod type_hash;
+pub mod unique_identifier_msgs;
 
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -56,6 +65,13 @@ pub trait RosMessage:
     fn definition() -> String {
         definition::full_definition(Self::ROS_NAME).unwrap_or_default()
     }
+
+    /// RIHS01 type hash (REP 2011) as ROS 2 Jazzy computes it, e.g.
+    /// `RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18` for
+    /// `std_msgs/msg/String`; see [`type_hash`].
+    fn type_hash() -> String {
+        type_hash::type_hash(Self::ROS_NAME).unwrap_or_default()
+    }
 }
 
 /// A ROS 2 service type.
@@ -75,9 +91,55 @@ pub trait RosService: 'static {
     fn response_type_name() -> String {
         Self::Response::dds_type_name()
     }
-    /// The `.srv` text.
+    /// The `.srv` text (empty for the services rosidl derives from an action).
     fn srv_text() -> &'static str {
         definition::srv_text(Self::ROS_NAME).unwrap_or_default()
+    }
+    /// RIHS01 hash of the service type (`pkg/srv/Type`), the one rmw announces for the
+    /// service's request and response endpoints.
+    fn type_hash() -> String {
+        type_hash::type_hash(Self::ROS_NAME).unwrap_or_default()
+    }
+    /// The service's event message (`pkg/srv/Type_Event`), published by service
+    /// introspection on `<service>/_service_event`.
+    fn event_type_name() -> String {
+        format!("{}_Event", Self::ROS_NAME)
+    }
+    /// RIHS01 hash of [`Self::event_type_name`].
+    fn event_type_hash() -> String {
+        type_hash::type_hash(&Self::event_type_name()).unwrap_or_default()
+    }
+}
+
+/// A ROS 2 action type: its three parts and what rosidl derives from them. An action
+/// `pkg/action/Name` runs over the services `<action>/_action/send_goal`
+/// (`Name_SendGoal`), `<action>/_action/get_result` (`Name_GetResult`) and
+/// `<action>/_action/cancel_goal` (`action_msgs/srv/CancelGoal`), and the topics
+/// `<action>/_action/feedback` (`Name_FeedbackMessage`) and `<action>/_action/status`
+/// (`action_msgs/msg/GoalStatusArray`).
+pub trait RosAction: 'static {
+    /// ROS 2 action type name, e.g. `cpr_msgs/action/Compress`.
+    const ROS_NAME: &'static str;
+    /// Goal (`pkg/action/Name_Goal`).
+    type Goal: RosMessage;
+    /// Result (`pkg/action/Name_Result`).
+    type Result: RosMessage;
+    /// Feedback (`pkg/action/Name_Feedback`).
+    type Feedback: RosMessage;
+    /// The goal service (`pkg/action/Name_SendGoal`): goal id and goal → accepted, stamp.
+    type SendGoal: RosService;
+    /// The result service (`pkg/action/Name_GetResult`): goal id → status, result.
+    type GetResult: RosService;
+    /// Feedback with its goal id (`pkg/action/Name_FeedbackMessage`).
+    type FeedbackMessage: RosMessage;
+
+    /// The `.action` text.
+    fn action_text() -> &'static str {
+        definition::action_text(Self::ROS_NAME).unwrap_or_default()
+    }
+    /// RIHS01 hash of the action type (`pkg/action/Name`).
+    fn type_hash() -> String {
+        type_hash::type_hash(Self::ROS_NAME).unwrap_or_default()
     }
 }
 
@@ -101,7 +163,23 @@ macro_rules! ros_service {
     };
 }
 
+/// Implements [`RosAction`] for a marker type.
+macro_rules! ros_action {
+    ($t:ty, $name:literal, $goal:ty, $result:ty, $feedback:ty, $send:ty, $get:ty, $fm:ty) => {
+        impl $crate::RosAction for $t {
+            const ROS_NAME: &'static str = $name;
+            type Goal = $goal;
+            type Result = $result;
+            type Feedback = $feedback;
+            type SendGoal = $send;
+            type GetResult = $get;
+            type FeedbackMessage = $fm;
+        }
+    };
+}
+
+pub(crate) use ros_action;
 pub(crate) use ros_message;
 pub(crate) use ros_service;
 
-pub use cpr::{ControllerState, CprStatus, JointSetpoint, SetMode, TaskSetpoint};
+pub use cpr::{Compress, ControllerState, CprStatus, JointSetpoint, SetMode, TaskSetpoint};

@@ -4,7 +4,7 @@ use crate::builtin_interfaces::Time;
 use serde::{Deserialize, Serialize};
 
 /// `rcl_interfaces/msg/Log`, published on `/rosout`. `level` is one of the
-/// associated constants (a `byte` constant in ROS 2, stored in a `uint8` field).
+/// associated constants (`uint8`).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Log {
     pub stamp: Time,

@@ -7,12 +7,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Header {
     pub stamp: Time,
-    pub frame_id: String,
+    pub frame_id: std::string::String,
 }
 crate::ros_message!(Header, "std_msgs/msg/Header");
 
 impl Header {
-    pub fn new(stamp: Time, frame_id: impl Into<String>) -> Self {
+    pub fn new(stamp: Time, frame_id: impl Into<std::string::String>) -> Self {
         Header {
             stamp,
             frame_id: frame_id.into(),
@@ -27,11 +27,25 @@ pub struct Bool {
 }
 crate::ros_message!(Bool, "std_msgs/msg/Bool");
 
+/// `std_msgs/msg/String` (deprecated upstream in favour of meaningful types, still the
+/// type of many tool topics).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct String {
+    pub data: std::string::String,
+}
+crate::ros_message!(String, "std_msgs/msg/String");
+
+impl String {
+    pub fn new(data: impl Into<std::string::String>) -> Self {
+        String { data: data.into() }
+    }
+}
+
 /// `std_msgs/msg/MultiArrayDimension`.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct MultiArrayDimension {
     /// Label of the dimension.
-    pub label: String,
+    pub label: std::string::String,
     /// Size of the dimension (in type units).
     pub size: u32,
     /// Stride of the dimension.

@@ -10,14 +10,20 @@
 //! a fixed array is its elements only; a nested struct adds no bytes of its own.
 
 use byteorder::{BigEndian, LittleEndian};
+use cpr_msgs::action_msgs::{CancelGoalResponse, GoalInfo, GoalStatus, GoalStatusArray};
 use cpr_msgs::builtin_interfaces::Time;
 use cpr_msgs::cpr::*;
 use cpr_msgs::diagnostic_msgs::*;
 use cpr_msgs::geometry_msgs::*;
+use cpr_msgs::lifecycle_msgs::{GetStateRequest, State, Transition, TransitionEvent};
 use cpr_msgs::rcl_interfaces::Log;
+use cpr_msgs::rosgraph_msgs::Clock;
 use cpr_msgs::sensor_msgs::JointState;
-use cpr_msgs::std_msgs::*;
+use cpr_msgs::service_msgs::ServiceEventInfo;
+use cpr_msgs::std_msgs::{Bool, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use cpr_msgs::std_srvs::*;
+use cpr_msgs::tf2_msgs::TFMessage;
+use cpr_msgs::unique_identifier_msgs::UUID;
 use cpr_msgs::RosMessage;
 
 const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
@@ -183,6 +189,77 @@ fn cpr_status() -> CprStatus {
     }
 }
 
+fn tf_message() -> TFMessage {
+    TFMessage {
+        transforms: vec![TransformStamped {
+            header: header(3, 4, "cpr_base"),
+            child_frame_id: "platform".into(),
+            transform: Transform {
+                translation: Vector3::new(0.0, 0.01, -0.1245),
+                rotation: Quaternion::new(0.0, 0.0, 0.5, 0.75),
+            },
+        }],
+    }
+}
+
+fn goal_status_array() -> GoalStatusArray {
+    let mut id = [0u8; 16];
+    for (i, b) in id.iter_mut().enumerate() {
+        *b = i as u8 + 1;
+    }
+    GoalStatusArray {
+        status_list: vec![GoalStatus {
+            goal_info: GoalInfo {
+                goal_id: UUID::new(id),
+                stamp: Time::new(9, 10),
+            },
+            status: -1,
+        }],
+    }
+}
+
+fn transition_event() -> TransitionEvent {
+    TransitionEvent {
+        timestamp: 1_702_500_004_000_000_001,
+        transition: Transition::new(Transition::TRANSITION_ACTIVATE, "activate"),
+        start_state: State::new(State::PRIMARY_STATE_INACTIVE, "inactive"),
+        goal_state: State::new(State::PRIMARY_STATE_ACTIVE, "active"),
+    }
+}
+
+fn compress_feedback_message() -> CompressFeedbackMessage {
+    let mut id = [0xA5u8; 16];
+    id[15] = 1;
+    CompressFeedbackMessage {
+        goal_id: UUID::new(id),
+        feedback: CompressFeedback {
+            phase: CprStatus::PHASE_PAUSED.into(),
+            compressions_done: 30,
+            rate_per_min: 101.5,
+            depth_m: 0.0525,
+            next_pause_in_s: 0.0,
+            compressions_until_pause: 0,
+        },
+    }
+}
+
+fn compress_send_goal_request() -> CompressSendGoalRequest {
+    let mut id = [0u8; 16];
+    for (i, b) in id.iter_mut().enumerate() {
+        *b = i as u8;
+    }
+    CompressSendGoalRequest {
+        goal_id: UUID::new(id),
+        goal: CompressGoal {
+            mode: CprStatus::MODE_30_2.into(),
+            rate_per_min: 0.0,
+            depth_m: 0.053,
+            duration_s: 120.0,
+            compressions: 0,
+        },
+    }
+}
+
 /// Compares our bytes with the fixture and decodes the fixture back.
 fn check_fixture<T: RosMessage>(fixture: &[u8], value: T) {
     let ours = to_cdr(&value);
@@ -249,6 +326,49 @@ fn matches_cyclone_dds_fixtures() {
             message: String::new(),
         },
     );
+    check_fixture(
+        fixture!("string"),
+        cpr_msgs::std_msgs::String::new("cpr_base"),
+    );
+    check_fixture(
+        fixture!("clock"),
+        Clock {
+            clock: Time::new(7, 8),
+        },
+    );
+    check_fixture(fixture!("tf_message"), tf_message());
+    check_fixture(fixture!("goal_status_array"), goal_status_array());
+    check_fixture(fixture!("transition_event"), transition_event());
+    check_fixture(
+        fixture!("compress_feedback_message"),
+        compress_feedback_message(),
+    );
+    check_fixture(
+        fixture!("compress_send_goal_request"),
+        compress_send_goal_request(),
+    );
+}
+
+/// A UUID is 16 bytes in place (a fixed array has no length), then the rest aligns on.
+#[test]
+fn compress_feedback_message_by_hand() {
+    let mut id = [0xA5u8; 16];
+    id[15] = 1;
+    #[rustfmt::skip]
+    let expected: Vec<u8> = [
+        &CDR_LE[..],
+        &id[..],                      // 0..16: goal_id.uuid
+        &7u32.to_le_bytes(),          // 16: phase length, NUL included
+        b"PAUSED\0",                  // 20..27
+        &[0],                         // 27: pad to 4
+        &30u32.to_le_bytes(),         // 28: compressions_done
+        &101.5f64.to_le_bytes(),      // 32: rate_per_min
+        &0.0525f64.to_le_bytes(),     // 40: depth_m
+        &0.0f64.to_le_bytes(),        // 48: next_pause_in_s
+        &0u32.to_le_bytes(),          // 56: compressions_until_pause
+    ]
+    .concat();
+    assert_eq!(to_cdr(&compress_feedback_message()), expected);
 }
 
 /// A fixture computed by hand from the alignment rules in the module docs, as a
@@ -308,6 +428,32 @@ fn round_trips() {
     round_trip(cpr_status());
     round_trip(SetModeRequest::default());
     round_trip(SetModeResponse::default());
+    round_trip(tf_message());
+    round_trip(goal_status_array());
+    round_trip(transition_event());
+    round_trip(compress_feedback_message());
+    round_trip(compress_send_goal_request());
+    round_trip(CompressResult {
+        success: true,
+        reason: CompressResult::REASON_COMPLETED.into(),
+        compressions_done: 204,
+        duration_s: 120.0,
+        mean_rate_per_min: 102.0,
+        mean_depth_m: 0.0531,
+    });
+    round_trip(CompressGetResultResponse::default());
+    round_trip(CompressSendGoalResponse::default());
+    round_trip(CancelGoalResponse {
+        return_code: CancelGoalResponse::ERROR_REJECTED,
+        goals_canceling: vec![],
+    });
+    round_trip(GetStateRequest::default());
+    round_trip(ServiceEventInfo {
+        event_type: ServiceEventInfo::RESPONSE_SENT,
+        stamp: Time::new(1, 2),
+        client_gid: [7; 16],
+        sequence_number: -3,
+    });
     // Infinities survive; NaN is checked bit-wise.
     round_trip(ControllerState {
         measurement_age: f64::INFINITY,

@@ -161,6 +161,98 @@ fn every_definition_resolves() {
     check::<cpr::CprStatus>();
     check::<cpr::SetModeRequest>();
     check::<cpr::SetModeResponse>();
+    check::<std_msgs::String>();
+    check::<cpr_msgs::rosgraph_msgs::Clock>();
+    check::<cpr_msgs::tf2_msgs::TFMessage>();
+    check::<cpr_msgs::service_msgs::ServiceEventInfo>();
+    check::<cpr_msgs::action_msgs::GoalStatusArray>();
+    check::<cpr_msgs::action_msgs::CancelGoalRequest>();
+    check::<cpr_msgs::action_msgs::CancelGoalResponse>();
+    check::<cpr_msgs::lifecycle_msgs::TransitionEvent>();
+    check::<cpr_msgs::lifecycle_msgs::GetStateRequest>();
+    check::<cpr_msgs::lifecycle_msgs::GetAvailableTransitionsResponse>();
+    check::<cpr::CompressGoal>();
+    check::<cpr::CompressResult>();
+    check::<cpr::CompressFeedback>();
+    check::<cpr::CompressSendGoalRequest>();
+    check::<cpr::CompressSendGoalResponse>();
+    check::<cpr::CompressGetResultRequest>();
+    check::<cpr::CompressGetResultResponse>();
+    check::<cpr::CompressFeedbackMessage>();
+}
+
+#[test]
+fn tf_message_definition_expands_transform_stamped() {
+    assert_eq!(
+        cpr_msgs::tf2_msgs::TFMessage::definition(),
+        format!(
+            "{}{}{}{}{}{}{}",
+            msg_text("tf2_msgs/msg/TFMessage").unwrap(),
+            section("geometry_msgs/msg/TransformStamped"),
+            section("geometry_msgs/msg/Transform"),
+            section("geometry_msgs/msg/Quaternion"),
+            section("geometry_msgs/msg/Vector3"),
+            section("std_msgs/msg/Header"),
+            section("builtin_interfaces/msg/Time"),
+        )
+    );
+}
+
+#[test]
+fn action_parts_are_the_action_sections_and_rosidls_derived_messages() {
+    use cpr_msgs::definition::{action_text, split_action};
+    use cpr_msgs::RosAction;
+    let text = cpr::Compress::action_text();
+    assert_eq!(Some(text), action_text("cpr_msgs/action/Compress"));
+    let (goal, result, feedback) = split_action(text).unwrap();
+    assert_eq!(cpr::CompressGoal::msg_text(), goal);
+    assert_eq!(cpr::CompressResult::msg_text(), result);
+    assert_eq!(cpr::CompressFeedback::msg_text(), feedback);
+    assert!(goal.contains("uint32 compressions ") && !goal.contains("---"));
+    assert!(feedback.contains("uint32 compressions_until_pause"));
+    // The feedback topic's type carries the goal id and the feedback part, which its
+    // definition names as an action part.
+    assert_eq!(
+        cpr::CompressFeedbackMessage::definition(),
+        format!(
+            "{}{}{}",
+            "unique_identifier_msgs/UUID goal_id\nCompress_Feedback feedback\n",
+            section("cpr_msgs/action/Compress_Feedback"),
+            section("unique_identifier_msgs/msg/UUID"),
+        )
+    );
+    assert_eq!(
+        cpr::CompressSendGoalResponse::definition(),
+        format!(
+            "bool accepted\nbuiltin_interfaces/Time stamp\n{}",
+            section("builtin_interfaces/msg/Time")
+        )
+    );
+    assert_eq!(
+        cpr::CompressSendGoalRequest::dds_type_name(),
+        "cpr_msgs::action::dds_::Compress_SendGoal_Request_"
+    );
+    assert_eq!(
+        <cpr::Compress as RosAction>::SendGoal::request_type_name(),
+        "cpr_msgs::action::dds_::Compress_SendGoal_Request_"
+    );
+    assert_eq!(
+        cpr::CompressFeedbackMessage::dds_type_name(),
+        "cpr_msgs::action::dds_::Compress_FeedbackMessage_"
+    );
+    assert_eq!(cpr::Compress::ROS_NAME, "cpr_msgs/action/Compress");
+    assert!(msg_text("cpr_msgs/action/Compress").is_none());
+    assert!(msg_text("cpr_msgs/action/Nothing_Goal").is_none());
+}
+
+#[test]
+fn compress_action_is_built_by_the_ros_package() {
+    let cmake = include_str!("../CMakeLists.txt");
+    let package = include_str!("../package.xml");
+    assert!(cmake.contains("\"action/Compress.action\""));
+    assert!(cmake.contains("find_package(action_msgs REQUIRED)"));
+    assert!(cmake.contains("DEPENDENCIES action_msgs builtin_interfaces"));
+    assert!(package.contains("<depend>action_msgs</depend>"));
 }
 
 #[test]
@@ -173,6 +265,9 @@ fn service_texts_split_at_the_dashes() {
     assert!(req.contains("string mode"));
     assert!(resp.contains("bool success") && resp.contains("string message"));
     assert!(msg_text("std_srvs/srv/Trigger").is_none());
+    // An empty request is the empty text (rosidl gives it one uint8 member).
+    assert_eq!(cpr_msgs::lifecycle_msgs::GetStateRequest::msg_text(), "");
+    assert!(cpr_msgs::lifecycle_msgs::ChangeStateResponse::msg_text().contains("bool success"));
 }
 
 #[test]
@@ -202,6 +297,209 @@ fn constants_match_msg_files() {
     ] {
         assert!(diag.contains(&format!("\nbyte {name}={value}\n")), "{name}");
     }
+    let goal_status = msg_text("action_msgs/msg/GoalStatus").unwrap();
+    use cpr_msgs::action_msgs::GoalStatus;
+    for (name, value) in [
+        ("STATUS_UNKNOWN", GoalStatus::STATUS_UNKNOWN),
+        ("STATUS_ACCEPTED", GoalStatus::STATUS_ACCEPTED),
+        ("STATUS_EXECUTING", GoalStatus::STATUS_EXECUTING),
+        ("STATUS_CANCELING", GoalStatus::STATUS_CANCELING),
+        ("STATUS_SUCCEEDED", GoalStatus::STATUS_SUCCEEDED),
+        ("STATUS_CANCELED", GoalStatus::STATUS_CANCELED),
+        ("STATUS_ABORTED", GoalStatus::STATUS_ABORTED),
+    ] {
+        let line = goal_status
+            .lines()
+            .find(|l| l.starts_with(&format!("int8 {name} ")))
+            .unwrap_or_else(|| panic!("{name}"));
+        assert_eq!(line.split('=').nth(1).unwrap().trim(), value.to_string());
+    }
+    let cancel = cpr_msgs::action_msgs::CancelGoalResponse::msg_text();
+    use cpr_msgs::action_msgs::CancelGoalResponse as C;
+    for (name, value) in [
+        ("ERROR_NONE", C::ERROR_NONE),
+        ("ERROR_REJECTED", C::ERROR_REJECTED),
+        ("ERROR_UNKNOWN_GOAL_ID", C::ERROR_UNKNOWN_GOAL_ID),
+        ("ERROR_GOAL_TERMINATED", C::ERROR_GOAL_TERMINATED),
+    ] {
+        assert!(
+            cancel.contains(&format!("\nint8 {name}={value}\n")),
+            "{name}"
+        );
+    }
+    // Every constant of lifecycle_msgs State and Transition, by name and value.
+    use cpr_msgs::lifecycle_msgs::{State, Transition};
+    let lifecycle_consts = |ros_name: &str| -> Vec<(String, u8)> {
+        msg_text(ros_name)
+            .unwrap()
+            .lines()
+            .filter_map(|l| l.strip_prefix("uint8 "))
+            .filter_map(|l| l.split_once('='))
+            .map(|(n, v)| (n.trim().to_string(), v.trim().parse().unwrap()))
+            .collect()
+    };
+    let state: Vec<(String, u8)> = [
+        ("PRIMARY_STATE_UNKNOWN", State::PRIMARY_STATE_UNKNOWN),
+        (
+            "PRIMARY_STATE_UNCONFIGURED",
+            State::PRIMARY_STATE_UNCONFIGURED,
+        ),
+        ("PRIMARY_STATE_INACTIVE", State::PRIMARY_STATE_INACTIVE),
+        ("PRIMARY_STATE_ACTIVE", State::PRIMARY_STATE_ACTIVE),
+        ("PRIMARY_STATE_FINALIZED", State::PRIMARY_STATE_FINALIZED),
+        (
+            "TRANSITION_STATE_CONFIGURING",
+            State::TRANSITION_STATE_CONFIGURING,
+        ),
+        (
+            "TRANSITION_STATE_CLEANINGUP",
+            State::TRANSITION_STATE_CLEANINGUP,
+        ),
+        (
+            "TRANSITION_STATE_SHUTTINGDOWN",
+            State::TRANSITION_STATE_SHUTTINGDOWN,
+        ),
+        (
+            "TRANSITION_STATE_ACTIVATING",
+            State::TRANSITION_STATE_ACTIVATING,
+        ),
+        (
+            "TRANSITION_STATE_DEACTIVATING",
+            State::TRANSITION_STATE_DEACTIVATING,
+        ),
+        (
+            "TRANSITION_STATE_ERRORPROCESSING",
+            State::TRANSITION_STATE_ERRORPROCESSING,
+        ),
+    ]
+    .into_iter()
+    .map(|(n, v)| (n.to_string(), v))
+    .collect();
+    assert_eq!(lifecycle_consts("lifecycle_msgs/msg/State"), state);
+    let transition: Vec<(String, u8)> = [
+        ("TRANSITION_CREATE", Transition::TRANSITION_CREATE),
+        ("TRANSITION_CONFIGURE", Transition::TRANSITION_CONFIGURE),
+        ("TRANSITION_CLEANUP", Transition::TRANSITION_CLEANUP),
+        ("TRANSITION_ACTIVATE", Transition::TRANSITION_ACTIVATE),
+        ("TRANSITION_DEACTIVATE", Transition::TRANSITION_DEACTIVATE),
+        (
+            "TRANSITION_UNCONFIGURED_SHUTDOWN",
+            Transition::TRANSITION_UNCONFIGURED_SHUTDOWN,
+        ),
+        (
+            "TRANSITION_INACTIVE_SHUTDOWN",
+            Transition::TRANSITION_INACTIVE_SHUTDOWN,
+        ),
+        (
+            "TRANSITION_ACTIVE_SHUTDOWN",
+            Transition::TRANSITION_ACTIVE_SHUTDOWN,
+        ),
+        ("TRANSITION_DESTROY", Transition::TRANSITION_DESTROY),
+        (
+            "TRANSITION_ON_CONFIGURE_SUCCESS",
+            Transition::TRANSITION_ON_CONFIGURE_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_CONFIGURE_FAILURE",
+            Transition::TRANSITION_ON_CONFIGURE_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_CONFIGURE_ERROR",
+            Transition::TRANSITION_ON_CONFIGURE_ERROR,
+        ),
+        (
+            "TRANSITION_ON_CLEANUP_SUCCESS",
+            Transition::TRANSITION_ON_CLEANUP_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_CLEANUP_FAILURE",
+            Transition::TRANSITION_ON_CLEANUP_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_CLEANUP_ERROR",
+            Transition::TRANSITION_ON_CLEANUP_ERROR,
+        ),
+        (
+            "TRANSITION_ON_ACTIVATE_SUCCESS",
+            Transition::TRANSITION_ON_ACTIVATE_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_ACTIVATE_FAILURE",
+            Transition::TRANSITION_ON_ACTIVATE_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_ACTIVATE_ERROR",
+            Transition::TRANSITION_ON_ACTIVATE_ERROR,
+        ),
+        (
+            "TRANSITION_ON_DEACTIVATE_SUCCESS",
+            Transition::TRANSITION_ON_DEACTIVATE_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_DEACTIVATE_FAILURE",
+            Transition::TRANSITION_ON_DEACTIVATE_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_DEACTIVATE_ERROR",
+            Transition::TRANSITION_ON_DEACTIVATE_ERROR,
+        ),
+        (
+            "TRANSITION_ON_SHUTDOWN_SUCCESS",
+            Transition::TRANSITION_ON_SHUTDOWN_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_SHUTDOWN_FAILURE",
+            Transition::TRANSITION_ON_SHUTDOWN_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_SHUTDOWN_ERROR",
+            Transition::TRANSITION_ON_SHUTDOWN_ERROR,
+        ),
+        (
+            "TRANSITION_ON_ERROR_SUCCESS",
+            Transition::TRANSITION_ON_ERROR_SUCCESS,
+        ),
+        (
+            "TRANSITION_ON_ERROR_FAILURE",
+            Transition::TRANSITION_ON_ERROR_FAILURE,
+        ),
+        (
+            "TRANSITION_ON_ERROR_ERROR",
+            Transition::TRANSITION_ON_ERROR_ERROR,
+        ),
+        (
+            "TRANSITION_CALLBACK_SUCCESS",
+            Transition::TRANSITION_CALLBACK_SUCCESS,
+        ),
+        (
+            "TRANSITION_CALLBACK_FAILURE",
+            Transition::TRANSITION_CALLBACK_FAILURE,
+        ),
+        (
+            "TRANSITION_CALLBACK_ERROR",
+            Transition::TRANSITION_CALLBACK_ERROR,
+        ),
+    ]
+    .into_iter()
+    .map(|(n, v)| (n.to_string(), v))
+    .collect();
+    assert_eq!(
+        lifecycle_consts("lifecycle_msgs/msg/Transition"),
+        transition
+    );
+    let info = msg_text("service_msgs/msg/ServiceEventInfo").unwrap();
+    use cpr_msgs::service_msgs::ServiceEventInfo as I;
+    for (name, value) in [
+        ("REQUEST_SENT", I::REQUEST_SENT),
+        ("REQUEST_RECEIVED", I::REQUEST_RECEIVED),
+        ("RESPONSE_SENT", I::RESPONSE_SENT),
+        ("RESPONSE_RECEIVED", I::RESPONSE_RECEIVED),
+    ] {
+        assert!(
+            info.contains(&format!("uint8 {name} = {value}\n")),
+            "{name}"
+        );
+    }
     let log = msg_text("rcl_interfaces/msg/Log").unwrap();
     for (name, value) in [
         ("DEBUG", rcl_interfaces::Log::DEBUG),
@@ -210,7 +508,7 @@ fn constants_match_msg_files() {
         ("ERROR", rcl_interfaces::Log::ERROR),
         ("FATAL", rcl_interfaces::Log::FATAL),
     ] {
-        assert!(log.contains(&format!("\nbyte {name}={value}\n")), "{name}");
+        assert!(log.contains(&format!("\nuint8 {name}={value}\n")), "{name}");
     }
 }
 

@@ -7,7 +7,7 @@
 //! order CDR puts them on the wire) and the primitive kind of each field; a sequence
 //! is offered one element to learn its element type.
 
-use cpr_msgs::definition::{msg_text, normalize_type_name, package_of};
+use cpr_msgs::definition::{interface_text, kind_of, msg_text, resolve_type_name, split_sections};
 use cpr_msgs::RosMessage;
 use serde::de::{self, DeserializeSeed, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -342,12 +342,13 @@ fn check_struct(ros_name: &str, shape: &Shape, path: &str) -> Result<(), String>
                 ))
             }
         };
-        check_elem(&f.base, package_of(ros_name), elem, &fpath)?;
+        check_elem(&f.base, ros_name, elem, &fpath)?;
     }
     Ok(())
 }
 
-fn check_elem(base: &str, package: &str, shape: &Shape, path: &str) -> Result<(), String> {
+/// Checks a field's element type, written `base` in the text of `owner`.
+fn check_elem(base: &str, owner: &str, shape: &Shape, path: &str) -> Result<(), String> {
     if let Some(kind) = primitive_kind(base) {
         return match shape {
             Shape::Prim(k) if *k == kind => Ok(()),
@@ -356,8 +357,13 @@ fn check_elem(base: &str, package: &str, shape: &Shape, path: &str) -> Result<()
             )),
         };
     }
-    let ros_name = normalize_type_name(base, package);
-    let type_name = ros_name.rsplit('/').next().unwrap_or_default();
+    let ros_name = resolve_type_name(base, owner);
+    // The Rust name of `Compress_Goal` is `CompressGoal`.
+    let type_name = ros_name
+        .rsplit('/')
+        .next()
+        .unwrap_or_default()
+        .replace('_', "");
     match shape {
         Shape::Struct { name, .. } if *name == type_name => check_struct(&ros_name, shape, path),
         other => Err(format!("{path}: .msg {ros_name} against Rust {other:?}")),
@@ -391,15 +397,40 @@ fn all_types() -> (Vec<&'static str>, Vec<String>) {
         std_msgs::MultiArrayDimension,
         std_msgs::MultiArrayLayout,
         std_msgs::Float64MultiArray,
+        std_msgs::String,
         sensor_msgs::JointState,
         geometry_msgs::Point,
         geometry_msgs::Vector3,
         geometry_msgs::PointStamped,
         geometry_msgs::Twist,
+        geometry_msgs::Quaternion,
+        geometry_msgs::Transform,
+        geometry_msgs::TransformStamped,
+        tf2_msgs::TFMessage,
+        rosgraph_msgs::Clock,
+        unique_identifier_msgs::UUID,
+        service_msgs::ServiceEventInfo,
         diagnostic_msgs::KeyValue,
         diagnostic_msgs::DiagnosticStatus,
         diagnostic_msgs::DiagnosticArray,
         rcl_interfaces::Log,
+        action_msgs::GoalInfo,
+        action_msgs::GoalStatus,
+        action_msgs::GoalStatusArray,
+        action_msgs::CancelGoalRequest,
+        action_msgs::CancelGoalResponse,
+        lifecycle_msgs::State,
+        lifecycle_msgs::Transition,
+        lifecycle_msgs::TransitionDescription,
+        lifecycle_msgs::TransitionEvent,
+        lifecycle_msgs::ChangeStateRequest,
+        lifecycle_msgs::ChangeStateResponse,
+        lifecycle_msgs::GetStateRequest,
+        lifecycle_msgs::GetStateResponse,
+        lifecycle_msgs::GetAvailableStatesRequest,
+        lifecycle_msgs::GetAvailableStatesResponse,
+        lifecycle_msgs::GetAvailableTransitionsRequest,
+        lifecycle_msgs::GetAvailableTransitionsResponse,
         std_srvs::TriggerRequest,
         std_srvs::TriggerResponse,
         std_srvs::SetBoolRequest,
@@ -410,6 +441,14 @@ fn all_types() -> (Vec<&'static str>, Vec<String>) {
         cpr::CprStatus,
         cpr::SetModeRequest,
         cpr::SetModeResponse,
+        cpr::CompressGoal,
+        cpr::CompressResult,
+        cpr::CompressFeedback,
+        cpr::CompressSendGoalRequest,
+        cpr::CompressSendGoalResponse,
+        cpr::CompressGetResultRequest,
+        cpr::CompressGetResultResponse,
+        cpr::CompressFeedbackMessage,
     )
 }
 
@@ -420,16 +459,26 @@ fn rust_fields_match_msg_files() {
 }
 
 #[test]
-fn every_msg_and_srv_file_has_a_rust_type() {
+fn every_msg_srv_and_action_file_has_rust_types() {
     let (names, _) = all_types();
     for source in cpr_msgs::definition::source_names() {
-        if source.contains("/srv/") {
-            for part in ["_Request", "_Response"] {
-                let n = format!("{source}{part}");
-                assert!(names.contains(&n.as_str()), "no Rust type for {n}");
-            }
-        } else {
-            assert!(names.contains(&source), "no Rust type for {source}");
+        let parts: &[&str] = match kind_of(source) {
+            "srv" => &["_Request", "_Response"],
+            "action" => &[
+                "_Goal",
+                "_Result",
+                "_Feedback",
+                "_SendGoal_Request",
+                "_SendGoal_Response",
+                "_GetResult_Request",
+                "_GetResult_Response",
+                "_FeedbackMessage",
+            ],
+            _ => &[""],
+        };
+        for part in parts {
+            let n = format!("{source}{part}");
+            assert!(names.contains(&n.as_str()), "no Rust type for {n}");
         }
     }
 }
@@ -502,6 +551,11 @@ mod wrong {
         pub effort: Vec<f64>,
     }
     #[derive(Deserialize, Default, Clone, PartialEq, Debug, serde::Serialize)]
+    pub struct WrongPart {
+        pub goal_id: cpr_msgs::unique_identifier_msgs::UUID,
+        pub feedback: cpr_msgs::cpr::CompressResult,
+    }
+    #[derive(Deserialize, Default, Clone, PartialEq, Debug, serde::Serialize)]
     pub struct NotASequence {
         pub header: cpr_msgs::std_msgs::Header,
         pub name: Vec<String>,
@@ -522,6 +576,11 @@ fn check_catches_wrong_fields() {
         (point, shape_of::<wrong::WrongKind>(), "float64"),
         (js, shape_of::<wrong::NestedWrong>(), "nanosec"),
         (js, shape_of::<wrong::NotASequence>(), "effort"),
+        (
+            "cpr_msgs/action/Compress_FeedbackMessage",
+            shape_of::<wrong::WrongPart>(),
+            "cpr_msgs/action/Compress_Feedback against Rust",
+        ),
     ];
     for (ros_name, shape, expect) in cases {
         let err = check_struct(ros_name, &shape, ros_name).expect_err("must fail");
@@ -667,14 +726,7 @@ fn cpr_field_names_are_valid() {
         "self", "template", "this", "try", "type", "while", "with", "yield",
     ];
     for name in cpr_msgs::definition::source_names().filter(|n| n.starts_with("cpr_msgs/")) {
-        let text = cpr_msgs::definition::srv_text(name)
-            .or_else(|| msg_text(name))
-            .unwrap();
-        let text: String = text
-            .lines()
-            .filter(|l| l.trim() != "---")
-            .map(|l| format!("{l}\n"))
-            .collect();
+        let text: String = split_sections(interface_text(name).unwrap()).concat();
         for f in parse_fields(&text) {
             // rosidl's rule: ^(?!.*__)(?!.*_$)[a-z][a-z0-9_]*$
             let n = &f.name;

@@ -18,7 +18,8 @@
 //! ([`type_hash`]). Each service implements [`RosService`], each action [`RosAction`].
 //!
 //! Feature `cdr` adds the module `cdr`: whole CDR payloads (encapsulation
-//! header and body) through `cdr-encoding`. Without it the crate depends on serde only.
+//! header and body) through `cdr-encoding`. Without it the crate depends on serde and
+//! sha2 (for the type hashes) only.
 
 pub mod action_msgs;
 pub mod builtin_interfaces;
@@ -95,8 +96,8 @@ pub trait RosService: 'static {
     fn srv_text() -> &'static str {
         definition::srv_text(Self::ROS_NAME).unwrap_or_default()
     }
-    /// RIHS01 hash of the service type (`pkg/srv/Type`), the one rmw announces for the
-    /// service's request and response endpoints.
+    /// RIHS01 hash of the service type (`pkg/srv/Type`): the one `ros2 service info -v`
+    /// shows and rmw_zenoh puts in the service's key expression (see [`type_hash`]).
     fn type_hash() -> String {
         type_hash::type_hash(Self::ROS_NAME).unwrap_or_default()
     }

@@ -546,6 +546,7 @@ pub fn type_hash(type_name: &str) -> Result<String, TypeHashError> {
 
 /// Every type the interface files of this crate define (messages, services with their
 /// request, response and event messages, actions with all their derived types), sorted.
+/// (A text that did not parse would be left out; a test holds every text to parse.)
 pub fn type_names() -> Vec<String> {
     let mut names: Vec<String> = Vec::new();
     for interface in definition::source_names() {
@@ -660,6 +661,22 @@ mod tests {
             ]
         );
         assert_eq!(candidate_interfaces("p_q/msg/A"), vec!["p_q/msg/A"]);
+    }
+
+    #[test]
+    fn every_text_of_the_crate_parses() {
+        for interface in definition::source_names() {
+            let text = definition::interface_text(interface).unwrap();
+            let types =
+                interface_types(interface, text).unwrap_or_else(|e| panic!("{interface}: {e}"));
+            let expected = match definition::kind_of(interface) {
+                "msg" => 1,
+                "srv" => 4,
+                _ => 13,
+            };
+            assert_eq!(types.len(), expected, "{interface}");
+        }
+        assert_eq!(type_names().len(), 79);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The kinematic tree of the description: links, joints, their origins and axes.
 //!
-//! One table serves both the URDF writer ([`crate::urdf`]) and the transforms
+//! One table serves both the URDF writer ([`mod@crate::urdf`]) and the transforms
 //! ([`crate::poses`]), so the file and /tf cannot disagree on a frame.
 //!
 //! # Frames (all link frames are the tf frames of the same name)

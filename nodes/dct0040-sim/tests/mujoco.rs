@@ -204,12 +204,14 @@ fn rigid_legs_keep_gravity_and_lose_inertia_within_the_lumping_bound() {
     let g = num(inv, &["G_rel"]);
     assert!(g < 1e-9, "rigid legs change G by {g:e} (relative)");
     // A point pair m_l/2 at both leg ends has m_l/12 |v_B − v_C|² more kinetic energy than a
-    // uniform rod: the model's M is the larger, in every direction, and by at most
-    // max(m_l/6 / m̂_s, m_l/2 / m̂_p) (the leg terms' share of the nut and platform energies).
+    // uniform rod (less its radius term): the model's M is the larger, in every direction.
+    // With |v_B − v_C|² ≤ 2 (|v_B|² + |v_C|²), the excess is at most (m_l/6)(|v_B|² + |v_C|²)
+    // per leg against the model's ½ m̂_s |v_C|² per nut and ½ m̂_p |v_B|² for the platform:
+    // at most max(m_l / (3 m̂_s), m_l / m̂_p) of the model's kinetic energy (28.6 % here).
     let d = prototype().dynamics;
     let bound = f64::max(
-        d.leg_mass / 6.0 / (d.nut_mass + d.leg_mass / 2.0),
-        d.leg_mass / 2.0 / (d.platform_mass + 1.5 * d.leg_mass),
+        d.leg_mass / (3.0 * (d.nut_mass + d.leg_mass / 2.0)),
+        d.leg_mass / (d.platform_mass + 1.5 * d.leg_mass),
     );
     let (lo, hi) = (num(inv, &["M_deficit_min"]), num(inv, &["M_deficit_max"]));
     println!(

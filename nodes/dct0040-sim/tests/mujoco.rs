@@ -38,33 +38,32 @@ fn script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("mujoco/plant_check.py")
 }
 
-/// Builds the `plant_trace` example in this test's profile and target directory; its path.
-fn plant_trace() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // <target>/<profile>/deps/mujoco-HASH
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>");
-    let target_dir = profile_dir.parent().expect("target dir");
-    let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    cmd.args([
-        "build",
-        "--quiet",
-        "-p",
-        "dct0040-sim",
-        "--example",
-        "plant_trace",
-    ])
-    .arg("--target-dir")
-    .arg(target_dir)
-    .current_dir(repo());
-    if profile_dir.file_name().and_then(|n| n.to_str()) == Some("release") {
-        cmd.arg("--release");
-    }
-    let status = cmd.status().expect("run cargo build");
-    assert!(status.success(), "cargo build --example plant_trace failed");
-    profile_dir.join("examples/plant_trace")
+/// Builds the `plant_trace` example in this test's profile and target directory (once); its
+/// path. With the workspace's feature set, as `.ci/run` builds the examples (`--workspace
+/// --all-features`): there this is a no-op, not a rebuild of the dependencies with the
+/// features of this crate alone.
+fn plant_trace() -> &'static Path {
+    static BINARY: OnceLock<PathBuf> = OnceLock::new();
+    BINARY.get_or_init(|| {
+        let exe = std::env::current_exe().expect("test executable path");
+        // <target>/<profile>/deps/mujoco-HASH
+        let profile_dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("target/<profile>");
+        let target_dir = profile_dir.parent().expect("target dir");
+        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        cmd.args(["build", "--quiet", "--workspace", "--all-features"])
+            .args(["--example", "plant_trace", "--target-dir"])
+            .arg(target_dir)
+            .current_dir(repo());
+        if profile_dir.file_name().and_then(|n| n.to_str()) == Some("release") {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("run cargo build");
+        assert!(status.success(), "cargo build --example plant_trace failed");
+        profile_dir.join("examples/plant_trace")
+    })
 }
 
 /// Runs the script; panics with the install line if python3 or a package is missing.
@@ -87,13 +86,12 @@ fn python(args: &[&std::ffi::OsStr]) -> std::process::Output {
 fn report() -> &'static Value {
     static REPORT: OnceLock<Value> = OnceLock::new();
     REPORT.get_or_init(|| {
-        let binary = plant_trace();
         let out = python(&[
             "compare".as_ref(),
             "--params".as_ref(),
             params_file().as_os_str(),
             "--plant-trace".as_ref(),
-            binary.as_os_str(),
+            plant_trace().as_os_str(),
             "--timestep".as_ref(),
             MUJOCO_STEP.as_ref(),
         ]);
@@ -292,7 +290,7 @@ fn plant_trace_rejects_bad_input_with_one_line_and_exit_code_2() {
         ),
         ("not json", "not JSON"),
     ] {
-        let mut child = Command::new(&binary)
+        let mut child = Command::new(binary)
             .stdin(std::process::Stdio::piped())
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())

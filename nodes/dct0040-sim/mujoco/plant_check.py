@@ -534,7 +534,7 @@ def compare(params_path, binary, timestep, duration):
     sims = {v: Sim(params, v, timestep) for v in ("lumped", "rigid")}
     geometry = sims["lumped"].geometry
     report = {"mujoco": mujoco.__version__, "timestep": timestep, "integrator": "RK4",
-              "plant_dt": None, "torque_period": TORQUE_PERIOD}
+              "torque_period": TORQUE_PERIOD}
 
     # 1. Horizon-free: G, M and c at poses, from MuJoCo's inverse dynamics.
     poses = [geometry.home + np.array(o) for o in POSES]

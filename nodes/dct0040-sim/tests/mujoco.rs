@@ -131,11 +131,12 @@ fn mujoco_holding_torques_equal_the_models_gravity_term() {
         g < 1e-9,
         "G differs from MuJoCo's holding torques by {g:e} (relative)"
     );
-    // The torques hold the platform in MuJoCo's forward simulation (10 ms): drift against free
-    // fall (measured 1e-7 rad against 0.7 rad; what is left is the welds settling).
+    // The torques hold the platform in MuJoCo's forward simulation (10 ms). What drift is left
+    // is the soft welds settling, falling with the step squared: measured 3.7e-6 rad at the
+    // 5e-5 s step (1.5e-7 at 1e-5 s) against 0.70 rad of free fall.
     let held = num(inv, &["hold_drift_rad"]);
     let free = num(inv, &["free_drift_rad"]);
-    assert!(held < 1e-5 * free, "held drift {held} rad, free {free} rad");
+    assert!(held < 1e-4 * free, "held drift {held} rad, free {free} rad");
 }
 
 #[test]

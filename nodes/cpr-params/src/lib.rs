@@ -95,6 +95,7 @@ mod file;
 mod names;
 mod resolve;
 mod store;
+pub mod typed;
 mod value;
 mod yaml;
 
@@ -116,6 +117,7 @@ pub use store::{
     DeclarationError, FloatRange, IntegerRange, ListParametersResult, ParameterDeclaration,
     ParameterDescriptor, ParameterRange, ParameterStore, SetParametersResult, SetRejected,
 };
+pub use typed::{ParamType, Parameters};
 pub use value::{ParamValue, ParameterType};
 
 /// Messages are one line each: line breaks inside names or values become spaces.

@@ -6,7 +6,7 @@
 //! (the paper's free motion).
 
 use cpr_integration_tests::{binary, ChildGuard, NetNs, Stack};
-use cpr_model::trajectory::paper::paper_trajectory;
+use cpr_model::eq33::paper_trajectory;
 use serde_json::Value;
 use std::f64::consts::PI;
 use std::time::Duration;

@@ -28,6 +28,7 @@ pub mod cdr;
 pub mod cpr;
 pub mod definition;
 pub mod diagnostic_msgs;
+pub mod diagnostics;
 pub mod geometry_msgs;
 pub mod lifecycle_msgs;
 pub mod rcl_interfaces;

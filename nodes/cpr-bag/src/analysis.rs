@@ -1301,10 +1301,10 @@ mod tests {
     fn start_is_inferred_without_phase_topics() {
         let p = Profile {
             duration_s: 30.0,
-            settings: cpr_model::trajectory::CompressionSettings {
+            settings: cpr_cores::trajectory::CompressionSettings {
                 rate_per_min: 115.0,
                 depth: 0.058,
-                mode: cpr_model::trajectory::CompressionMode::Continuous,
+                mode: cpr_cores::trajectory::CompressionMode::Continuous,
                 ventilation_pause: 0.0,
             },
             ..Profile::default()

@@ -1,9 +1,9 @@
 //! Strokes from measured platform heights: detection, depth and period by
-//! [`cpr_model::trajectory::measure::StrokeMeter`] (the same meter the trajectory node
+//! [`cpr_cores::trajectory::measure::StrokeMeter`] (the same meter the trajectory node
 //! reports its status with), plus the timing the report needs (onset, half-depth width,
 //! recoil) from the samples since the previous stroke (a bounded buffer).
 
-use cpr_model::trajectory::measure::StrokeMeter;
+use cpr_cores::trajectory::measure::StrokeMeter;
 
 /// Level below the start at which the meter sees a stroke begin (m); the meter's default.
 pub const ONSET_BELOW_START: f64 = 0.010;
@@ -185,7 +185,7 @@ fn cross(a: (f64, f64), b: (f64, f64), level: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cpr_model::trajectory::compression::{
+    use cpr_cores::trajectory::compression::{
         CompressionMode, CompressionPlan, CompressionSettings,
     };
     use nalgebra::Vector3;

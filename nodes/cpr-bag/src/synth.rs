@@ -3,7 +3,7 @@
 //! joint errors are a known decaying offset plus a sinusoid, the loop latency a known
 //! constant. Every loop topic at `loop_hz`, /cpr/status at 10 Hz, /diagnostics at 1 Hz.
 
-use cpr_model::trajectory::compression::{
+use cpr_cores::trajectory::compression::{
     CompressionMode, CompressionPlan, CompressionSettings, SegmentKind,
 };
 use cpr_msgs::builtin_interfaces::Time;
@@ -136,7 +136,7 @@ pub fn generate(p: &Profile, mut sink: impl FnMut(Message)) -> Truth {
                     plan.request_hold();
                     hold = Some(f64::NAN);
                 }
-                if let (Some(h), cpr_model::trajectory::Segment::Hold { t0 }) =
+                if let (Some(h), cpr_cores::trajectory::Segment::Hold { t0 }) =
                     (hold, plan.segment())
                 {
                     if h.is_nan() {
@@ -153,20 +153,20 @@ pub fn generate(p: &Profile, mut sink: impl FnMut(Message)) -> Truth {
             let paused = matches!(s.kind, SegmentKind::Ventilation | SegmentKind::Hold);
             if s.compressions_done > done {
                 done = s.compressions_done;
-                if let cpr_model::trajectory::Segment::Stroke { t0, period, .. } = before {
+                if let cpr_cores::trajectory::Segment::Stroke { t0, period, .. } = before {
                     last_end = t0 + period;
                 }
             }
             if paused && pause_from.is_none() {
                 pause_from = Some(match plan.segment() {
-                    cpr_model::trajectory::Segment::Ventilation { t0, .. } => t0,
-                    cpr_model::trajectory::Segment::Hold { t0 } => t0,
+                    cpr_cores::trajectory::Segment::Ventilation { t0, .. } => t0,
+                    cpr_cores::trajectory::Segment::Hold { t0 } => t0,
                     _ => t,
                 });
             }
             if !paused {
                 if let Some(from) = pause_from.take() {
-                    if let cpr_model::trajectory::Segment::Stroke { t0, .. } = plan.segment() {
+                    if let cpr_cores::trajectory::Segment::Stroke { t0, .. } = plan.segment() {
                         pauses.push((from, t0 - from));
                     }
                 }

@@ -7,11 +7,11 @@ use crate::log_gate::LevelLogGate;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
 use crate::stats::{LoopLatency, Percentiles};
+use cpr_cores::messages::SCREW_JOINTS;
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Float64MultiArray, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
 use cpr_params::ParamValue;
-use cpr_ros::joints::SCREW_JOINTS;
 use cpr_ros::{
     shutdown_signal, time, Diagnostics, EstopInput, EstopVotes, Level, RosNode, StartupError,
     Status, TopicRole, Wire,

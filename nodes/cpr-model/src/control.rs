@@ -4,7 +4,7 @@
 //! With a perfect model the joint errors e = θ_d − θ obey ë + K_D ė + K_P e = 0 (eq 32).
 //! Each torque is then clamped to ±limit; the clamp is reported per axis.
 
-use crate::dynamics::dynamics_at_screw_state;
+use crate::dynamics::{dynamics_at_screw_state, JointSpaceDynamics};
 use crate::error::ModelError;
 use crate::model::RobotModel;
 use nalgebra::Vector3;
@@ -113,6 +113,27 @@ pub fn computed_torque_with_load(
         });
     }
     let dynamics = dynamics_at_screw_state(model, &measured.angle, &measured.rate)?;
+    Ok(computed_torque_at(
+        &dynamics,
+        measured,
+        setpoint,
+        gains,
+        torque_limit,
+        load_torque,
+    ))
+}
+
+/// [`computed_torque_with_load`] with the model terms already evaluated at the measured state
+/// (a controller that also needs them for its observer computes them once per cycle). The
+/// inputs must be finite and the limits positive (checked by the callers above).
+pub fn computed_torque_at(
+    dynamics: &JointSpaceDynamics,
+    measured: &ScrewState,
+    setpoint: &ScrewSetpoint,
+    gains: &PdGains,
+    torque_limit: &Vector3<f64>,
+    load_torque: &Vector3<f64>,
+) -> ControlOutput {
     let position_error = setpoint.angle - measured.angle;
     let velocity_error = setpoint.rate - measured.rate;
     let pd = gains.kd.component_mul(&velocity_error) + gains.kp.component_mul(&position_error);
@@ -126,14 +147,14 @@ pub fn computed_torque_with_load(
         torque[i] = unclamped[i].clamp(-limit, limit);
         saturated[i] = unclamped[i].abs() > limit;
     }
-    Ok(ControlOutput {
+    ControlOutput {
         torque,
         position_error,
         velocity_error,
         feedforward,
         feedback,
         saturated,
-    })
+    }
 }
 
 /// A desired platform motion in task space (m, m/s, m/s²).

@@ -147,3 +147,25 @@ pub fn potential_energy(model: &RobotModel, configuration: &Configuration) -> f6
     model.nut_equivalent_mass * g * sin_alpha * configuration.nut_displacements.sum()
         + model.platform_equivalent_mass * g * configuration.platform_position.z
 }
+
+/// The force on the platform that explains a load torque τ_d: from τ = … − r J⁻ᵀ F_ext
+/// (virtual work with an external force F on the platform), F_ext = −Jᵀ τ_d / r (N, +z up).
+pub fn external_force(
+    model: &RobotModel,
+    dynamics: &JointSpaceDynamics,
+    load_torque: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let j = crate::jacobian::velocity_jacobian(model, &dynamics.configuration).ok()?;
+    Some(-(j.transpose() * load_torque) / model.torque_per_nut_force)
+}
+
+/// The load torque of an external force on the platform: τ_ext = −r J⁻ᵀ F.
+pub fn load_torque(
+    model: &RobotModel,
+    dynamics: &JointSpaceDynamics,
+    force: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let j = crate::jacobian::velocity_jacobian(model, &dynamics.configuration).ok()?;
+    let j_inv_t = j.try_inverse()?.transpose();
+    Some(-(j_inv_t * force) * model.torque_per_nut_force)
+}

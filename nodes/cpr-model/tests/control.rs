@@ -5,9 +5,9 @@ mod common;
 use common::prototype;
 use cpr_model::control::{computed_torque, PdGains, ScrewSetpoint, ScrewState};
 use cpr_model::dynamics::dynamics_at_screw_state;
+use cpr_model::eq33::paper_trajectory;
 use cpr_model::jacobian::screw_motion;
 use cpr_model::limits::within_limits;
-use cpr_model::trajectory::paper::paper_trajectory;
 use cpr_model::{inverse_kinematics, ModelError, RobotModel};
 use nalgebra::Vector3;
 

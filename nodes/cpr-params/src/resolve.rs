@@ -75,7 +75,7 @@ impl RosArgs {
         default_name: &str,
         default_namespace: &str,
     ) -> Result<NodeIdentity, NameError> {
-        let applies = |node: &Option<String>| node.as_deref().map_or(true, |n| n == default_name);
+        let applies = |node: &Option<String>| node.as_deref().is_none_or(|n| n == default_name);
         let name = self
             .identity_remaps
             .iter()
@@ -96,7 +96,7 @@ impl RosArgs {
         let rules: Vec<crate::args::Remap> = self
             .remaps
             .iter()
-            .filter(|r| r.node.as_deref().map_or(true, |n| node.is_named(n)))
+            .filter(|r| r.node.as_deref().is_none_or(|n| node.is_named(n)))
             .map(|r| crate::args::Remap {
                 node: None,
                 ..r.clone()

@@ -36,6 +36,7 @@ use crate::value::ParamValue;
 pub trait ParamType: Sized + Clone {
     /// The ROS type name in messages (`double`, `string_array`, ...).
     const TYPE_NAME: &'static str;
+    /// The value as a parameter value.
     fn to_value(&self) -> ParamValue;
     /// `None` when the value has another type.
     fn from_value(value: &ParamValue) -> Option<Self>;
@@ -263,7 +264,8 @@ mod tests {
     fn values_are_read_and_changed_by_name_and_wrong_types_are_named() {
         let s = Sample::from_lookup(&|n| (n == "gain").then_some(ParamValue::Double(4.0))).unwrap();
         assert_eq!((s.gain, s.count), (4.0, 3));
-        let e = Sample::from_lookup(&|n| (n == "on").then_some(ParamValue::Integer(1))).unwrap_err();
+        let e =
+            Sample::from_lookup(&|n| (n == "on").then_some(ParamValue::Integer(1))).unwrap_err();
         assert!(e.contains("'on'") && e.contains("expected bool"), "{e}");
         let mut s = Sample::default();
         assert_eq!(s.apply("label", &ParamValue::String("b".into())), Ok(true));

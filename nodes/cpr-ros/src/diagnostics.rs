@@ -5,45 +5,12 @@ use crate::node::{RosNode, StartupError};
 use crate::qos::TopicRole;
 use crate::qos_audit::Incompatibility;
 use crate::time;
-use cpr_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use cpr_msgs::diagnostic_msgs::DiagnosticArray;
 use cpr_msgs::std_msgs::Header;
 use ros2_client::Publisher;
 use std::sync::{Arc, Mutex};
 
-/// Level of a diagnostic status.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Level {
-    Ok = 0,
-    Warn = 1,
-    Error = 2,
-    Stale = 3,
-}
-
-/// One component's health.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Status {
-    pub component: String,
-    pub level: Level,
-    pub message: String,
-    pub values: Vec<(String, String)>,
-}
-
-impl Status {
-    pub fn new(component: impl Into<String>, level: Level, message: impl Into<String>) -> Self {
-        Status {
-            component: component.into(),
-            level,
-            message: message.into(),
-            values: Vec::new(),
-        }
-    }
-
-    /// Adds a key/value pair shown by rqt_robot_monitor and read by the supervisor.
-    pub fn value(mut self, key: impl Into<String>, value: impl ToString) -> Self {
-        self.values.push((key.into(), value.to_string()));
-        self
-    }
-}
+pub use cpr_msgs::diagnostics::{Level, Status};
 
 /// Publisher of /diagnostics for one node. Every message also carries the node's `qos`
 /// status: WARN naming each incompatible QoS match the runtime's audit found
@@ -105,17 +72,7 @@ impl Diagnostics {
             status: statuses
                 .iter()
                 .chain(std::iter::once(&qos))
-                .map(|s| DiagnosticStatus {
-                    level: s.level as u8,
-                    name: format!("{}: {}", self.node_name, s.component),
-                    message: s.message.clone(),
-                    hardware_id: "cpr".into(),
-                    values: s
-                        .values
-                        .iter()
-                        .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
-                        .collect(),
-                })
+                .map(|s| s.to_message(&self.node_name, "cpr"))
                 .collect(),
         }
     }

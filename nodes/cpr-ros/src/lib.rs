@@ -7,26 +7,27 @@
 //! A node's main loop is a tokio task that selects over its subscriptions, timers, parameter
 //! changes and [`shutdown_signal`]; see `examples/minimal_node.rs`.
 
+pub mod clock;
 pub mod diagnostics;
 pub mod environment;
 pub mod estop;
-pub mod joints;
 pub mod logging;
 pub mod node;
 pub mod params_bridge;
 pub mod qos;
 pub mod qos_audit;
-pub mod robot;
+pub mod shell;
 pub mod shutdown;
 pub mod time;
 
+pub use clock::NodeClock;
 pub use diagnostics::{Diagnostics, Level, Status};
 pub use environment::{DdsEnvironment, DiscoveryRange};
 pub use estop::{EstopInput, EstopSample, EstopVotes};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};
 pub use qos::TopicRole;
-pub use robot::{robot_model, robot_parameter_declarations};
+pub use shell::{NodeShell, RateLimitedLog};
 pub use shutdown::{exit_bad_input, shutdown_signal, EXIT_BAD_INPUT};
 
 use serde::{Deserialize, Serialize};

@@ -2,9 +2,9 @@
 
 use cpr_model::control::{computed_torque, PdGains, ScrewSetpoint, ScrewState};
 use cpr_model::dynamics::{dynamics_at_screw_state, inverse_dynamics};
+use cpr_model::eq33::paper_trajectory;
 use cpr_model::jacobian::screw_motion;
 use cpr_model::kinematics::screw_angles_at;
-use cpr_model::trajectory::paper::paper_trajectory;
 use cpr_model::{inverse_kinematics, RobotModel, RobotParams};
 use dct0040_sim::plant::{Energy, PLANT_DT};
 use dct0040_sim::{ChestModel, LockingMode, Mismatch, Plant, PlantConfig};

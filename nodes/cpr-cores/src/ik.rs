@@ -1,13 +1,27 @@
-//! Checking a task-space setpoint before it becomes a joint setpoint (the IK node's core):
-//! finite values, reachable, inside the joint limits, and away from singularities.
+//! The IK node's core: a task-space setpoint becomes a joint setpoint, θ_d = 2π d/p by IK
+//! (eq 1–2), θ̇_d = J ṗ/k, θ̈_d = (J p̈ + J̇ ṗ)/k (eq 5), once it is checked: finite values,
+//! reachable, inside the joint limits, away from singularities (μ ≥ `min_conditioning_index`,
+//! eq 15). A refused setpoint is counted and the last valid position is held (republished
+//! with zero rate and acceleration) — or nothing is published while there is none yet. The
+//! measured joints give the platform position by FK.
 
-use crate::control::TaskSetpoint;
-use crate::jacobian::{screw_motion, ScrewMotion};
-use crate::kinematics::inverse_kinematics;
-use crate::limits::limit_margins;
-use crate::model::RobotModel;
-use crate::singularity::conditioning_index;
+use cpr_model::control::TaskSetpoint;
+use cpr_model::jacobian::{screw_motion, ScrewMotion};
+use cpr_model::kinematics::forward_kinematics_from_screw_angles;
+use cpr_model::kinematics::inverse_kinematics;
+use cpr_model::limits::limit_margins;
+use cpr_model::singularity::conditioning_index;
+use cpr_model::RobotModel;
+use nalgebra::Vector3;
 use std::fmt;
+
+cpr_params::parameters! {
+    /// The IK node's parameters (`/cpr/cpr_ik`), besides the robot model's.
+    pub struct IkParams {
+        /// setpoints where mu (eq 15) is below this are rejected
+        min_conditioning_index: f64 = 0.05 => [range(0.0, 1.0)];
+    }
+}
 
 /// Why a setpoint was refused.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +99,9 @@ pub fn check_task_setpoint(
         return Err(SetpointRejection::NonFinite);
     }
     let configuration = inverse_kinematics(model, &setpoint.position).map_err(|e| match e {
-        crate::ModelError::UnreachablePosition { limb } => SetpointRejection::Unreachable { limb },
+        cpr_model::ModelError::UnreachablePosition { limb } => {
+            SetpointRejection::Unreachable { limb }
+        }
         _ => SetpointRejection::NonFinite,
     })?;
     let margins = limit_margins(model, &configuration);
@@ -117,6 +133,122 @@ pub fn check_task_setpoint(
         motion,
         conditioning_index: mu,
     })
+}
+
+/// What became of a task setpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IkOutcome {
+    /// Accepted: publish this joint motion.
+    Accepted(ScrewMotion),
+    /// Refused: publish the last valid position at rest (the hold), report the reason.
+    Held(ScrewMotion, SetpointRejection),
+    /// Refused with no valid setpoint before it: publish nothing.
+    Refused(SetpointRejection),
+}
+
+impl IkOutcome {
+    /// The joint motion to publish, if any.
+    pub fn motion(&self) -> Option<&ScrewMotion> {
+        match self {
+            IkOutcome::Accepted(m) | IkOutcome::Held(m, _) => Some(m),
+            IkOutcome::Refused(_) => None,
+        }
+    }
+
+    /// Why it was refused, if it was.
+    pub fn rejection(&self) -> Option<SetpointRejection> {
+        match self {
+            IkOutcome::Accepted(_) => None,
+            IkOutcome::Held(_, r) | IkOutcome::Refused(r) => Some(*r),
+        }
+    }
+}
+
+/// Counters for /diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkCounters {
+    pub accepted: u64,
+    pub rejected: u64,
+    pub fk_failures: u64,
+    pub min_conditioning_seen: f64,
+    pub last_rejection: Option<SetpointRejection>,
+}
+
+/// The IK node between messages.
+#[derive(Debug, Clone)]
+pub struct IkCore {
+    model: RobotModel,
+    params: IkParams,
+    last_valid: Option<ScrewMotion>,
+    counters: IkCounters,
+}
+
+impl IkCore {
+    pub fn new(model: RobotModel, params: IkParams) -> Self {
+        IkCore {
+            model,
+            params,
+            last_valid: None,
+            counters: IkCounters {
+                accepted: 0,
+                rejected: 0,
+                fk_failures: 0,
+                min_conditioning_seen: 1.0,
+                last_rejection: None,
+            },
+        }
+    }
+
+    pub fn set_params(&mut self, params: IkParams) {
+        self.params = params;
+    }
+
+    pub fn params(&self) -> &IkParams {
+        &self.params
+    }
+
+    pub fn counters(&self) -> IkCounters {
+        self.counters
+    }
+
+    /// A task setpoint: accepted, or refused with the last valid position held.
+    pub fn task_setpoint(&mut self, setpoint: &TaskSetpoint) -> IkOutcome {
+        match check_task_setpoint(&self.model, setpoint, self.params.min_conditioning_index) {
+            Ok(checked) => {
+                self.counters.accepted += 1;
+                self.counters.min_conditioning_seen = self
+                    .counters
+                    .min_conditioning_seen
+                    .min(checked.conditioning_index);
+                self.last_valid = Some(checked.motion);
+                IkOutcome::Accepted(checked.motion)
+            }
+            Err(reason) => {
+                self.counters.rejected += 1;
+                self.counters.last_rejection = Some(reason);
+                match self.last_valid.as_mut() {
+                    Some(held) => {
+                        held.rate = Vector3::zeros();
+                        held.acceleration = Vector3::zeros();
+                        IkOutcome::Held(*held, reason)
+                    }
+                    None => IkOutcome::Refused(reason),
+                }
+            }
+        }
+    }
+
+    /// The platform position (m, cpr_base) of measured screw angles by FK; None (counted)
+    /// when they have no FK solution.
+    pub fn platform_position(&mut self, screw_angles: &Vector3<f64>) -> Option<Vector3<f64>> {
+        match forward_kinematics_from_screw_angles(&self.model, screw_angles) {
+            Ok(c) => Some(c.platform_position),
+            Err(_) => {
+                self.counters.fk_failures += 1;
+                None
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -9,25 +9,35 @@
 //! | [`compression`] | compression modes (continuous, 30:2, 15:2), the stroke plan, ventilation pauses |
 //! | [`paper`] | eq 33 with a smooth approach, and smooth pause/stop by time scaling |
 //! | [`phase`] | the IDLE → ADJUST → ACTIVE ↔ PAUSED → STOPPED state machine |
-//! | [`feasibility`] | stroke check against joint limits and conditioning; maximum depth |
 //! | [`measure`] | measured rate/depth from platform positions, contact detection, descent |
-//! | [`jog`] | teleoperation: jerk-bounded velocity following, clamping to the usable cylinder |
+//! | [`jog`] | teleoperation: jerk-bounded velocity following, paths to targets inside the usable cylinder |
+//! | [`driver`] | the session: modes, phases, services, teleop, auto start |
+//! | [`core`] | the node's core around the driver: lookahead, loop-lost rule, status cadence, parameters |
+//!
+//! Feasibility of positions, strokes and paths (joint limits, conditioning) is robot math:
+//! `cpr_model::feasibility`.
 //!
 //! Frame `cpr_base`, z up, SI units: compressing moves the platform DOWN (−z) from the start
 //! (contact) position and the recoil brings it back exactly to it.
 
 pub mod compression;
-pub mod feasibility;
+pub mod core;
+pub mod driver;
 pub mod jog;
 pub mod measure;
 pub mod paper;
 pub mod phase;
 pub mod profile;
 
+pub use self::core::{Setpoint, TrajectoryCore, TrajectoryParams, TrajectoryStep};
+pub use crate::vocabulary::{Mode, Phase, MODE_NAMES};
 pub use compression::{
     CompressionMode, CompressionPlan, CompressionSample, CompressionSettings, Segment,
 };
-pub use feasibility::{check_path, check_stroke, max_stroke_depth, Infeasibility, StrokeRefusal};
+pub use cpr_model::feasibility::{
+    check_path, check_stroke, max_stroke_depth, Infeasibility, StrokeRefusal,
+};
+pub use driver::{Config, Driver, EventLevel, Status};
 pub use paper::{paper_trajectory, PaperTrajectory};
-pub use phase::{Phase, PhaseMachine, Refusal, Request};
+pub use phase::{PhaseMachine, Refusal, Request};
 pub use profile::{MotionSample, Move};

@@ -2,6 +2,7 @@
 //! time-stamped inputs (seconds on any monotonic clock) and asks [`Monitor::step`] whether to
 //! trip. A trip latches until [`Monitor::reset`], which is refused while any cause persists.
 
+use crate::vocabulary::{Mode, Phase};
 use std::collections::BTreeMap;
 
 /// The topics whose freshness is watched, and what their loss means.
@@ -157,7 +158,7 @@ impl Cause {
         match self {
             Cause::Lost { topic, .. } => Some(topic.node().into()),
             Cause::Tracking { .. } => Some(Watched::ControllerState.node().into()),
-            Cause::Diagnostic { name, .. } => Some(crate::aggregate::node_of(name).into()),
+            Cause::Diagnostic { name, .. } => Some(super::aggregate::node_of(name).into()),
             Cause::Force { .. } | Cause::Depth { .. } => None,
         }
     }
@@ -184,8 +185,8 @@ impl Trip {
 pub const SELF_STALL: f64 = 0.05;
 
 /// Phases of the trajectory in which compressions run (depth is checked there only).
-fn compressing(phase: &str, mode: &str) -> bool {
-    matches!(phase, "ACTIVE" | "PAUSED") && matches!(mode, "continuous" | "30:2" | "15:2")
+fn compressing(phase: Option<Phase>, mode: Option<Mode>) -> bool {
+    phase.is_some_and(Phase::is_running) && matches!(mode, Some(Mode::Cpr(_)))
 }
 
 /// A value above its limit since some time.
@@ -231,8 +232,8 @@ pub struct Monitor {
     force: Excess,
     force_value: Option<f64>,
     tracking: Excess,
-    phase: String,
-    mode: String,
+    phase: Option<Phase>,
+    mode: Option<Mode>,
     platform_z: Option<f64>,
     start_z: Option<f64>,
     depth: Option<f64>,
@@ -254,8 +255,8 @@ impl Monitor {
             force: Excess::default(),
             force_value: None,
             tracking: Excess::default(),
-            phase: String::new(),
-            mode: String::new(),
+            phase: None,
+            mode: None,
             platform_z: None,
             start_z: None,
             depth: None,
@@ -299,7 +300,7 @@ impl Monitor {
     pub fn platform_z(&mut self, _t: f64, z: f64) {
         self.platform_z = Some(z);
         self.depth = match self.start_z {
-            Some(s) if compressing(&self.phase, &self.mode) => Some(s - z),
+            Some(s) if compressing(self.phase, self.mode) => Some(s - z),
             _ => None,
         };
     }
@@ -307,10 +308,10 @@ impl Monitor {
     /// The trajectory's phase and mode (/cpr/status). Entering ACTIVE from a phase other
     /// than PAUSED locks the start position: where the platform is at that moment (at rest on
     /// the locked start position of the trajectory).
-    pub fn status(&mut self, _t: f64, phase: &str, mode: &str) {
-        let was = compressing(&self.phase, &self.mode);
-        self.phase = phase.into();
-        self.mode = mode.into();
+    pub fn status(&mut self, _t: f64, phase: Option<Phase>, mode: Option<Mode>) {
+        let was = compressing(self.phase, self.mode);
+        self.phase = phase;
+        self.mode = mode;
         let now = compressing(phase, mode);
         if now && !was {
             self.start_z = self.platform_z;
@@ -327,7 +328,7 @@ impl Monitor {
 
     /// One status of /diagnostics.
     pub fn diagnostic(&mut self, t: f64, name: &str, level: u8, message: &str) {
-        let node = crate::aggregate::node_of(name);
+        let node = super::aggregate::node_of(name);
         if node == self.own_node || self.non_critical.iter().any(|n| n == node) {
             return;
         }
@@ -547,16 +548,16 @@ mod tests {
     fn depth_is_measured_from_where_compressions_started() {
         let mut m = monitor();
         m.platform_z(0.0, -0.1245);
-        m.status(0.0, "ADJUST", "continuous");
+        m.status(0.0, Phase::parse("ADJUST"), Mode::parse("continuous"));
         m.platform_z(0.1, -0.128);
         assert_eq!(m.start_z(), None);
-        m.status(0.2, "ACTIVE", "continuous");
+        m.status(0.2, Phase::parse("ACTIVE"), Mode::parse("continuous"));
         assert_eq!(m.start_z(), Some(-0.128));
         m.platform_z(0.3, -0.128 - 0.064);
         assert!(m.step(0.3).is_none(), "64 mm < 60 + 5 mm");
         // A ventilation pause keeps the start position.
-        m.status(0.35, "PAUSED", "30:2");
-        m.status(0.36, "ACTIVE", "30:2");
+        m.status(0.35, Phase::parse("PAUSED"), Mode::parse("30:2"));
+        m.status(0.36, Phase::parse("ACTIVE"), Mode::parse("30:2"));
         assert_eq!(m.start_z(), Some(-0.128));
         m.platform_z(0.4, -0.128 - 0.0655);
         let trip = m.step(0.4).expect("depth trip");
@@ -567,10 +568,10 @@ mod tests {
             trip.reason()
         );
         // STOPPED (the e-stop's consequence): no compressions, no depth cause.
-        m.status(0.5, "STOPPED", "continuous");
+        m.status(0.5, Phase::parse("STOPPED"), Mode::parse("continuous"));
         assert!(m.reset(0.5).is_ok());
         // The paper trajectory is not a compression: no depth check.
-        m.status(0.6, "ACTIVE", "paper-trajectory");
+        m.status(0.6, Phase::parse("ACTIVE"), Mode::parse("paper-trajectory"));
         m.platform_z(0.7, -0.3);
         assert!(m.causes(0.7).is_empty());
     }

@@ -1,19 +1,17 @@
 //! The trajectory core: CPR strokes, ventilation pauses, run-time changes, eq 33 with its
 //! approach, the phase machine, and the feasibility check with the maximum depth.
 
-use cpr_model::trajectory::compression::{
+use cpr_cores::trajectory::compression::{
     CompressionMode, CompressionPlan, CompressionSettings, SegmentKind,
 };
-use cpr_model::trajectory::feasibility::{
-    check_compression, check_stroke, max_stroke_depth, DEPTH_RESOLUTION,
-};
-use cpr_model::trajectory::jog::{clamp_to_cylinder, plan_to_target, Jog, TargetPlan};
-use cpr_model::trajectory::measure::{ContactDetector, Descent, StrokeMeter};
-use cpr_model::trajectory::paper::{paper_trajectory, PaperTrajectory};
-use cpr_model::trajectory::phase::{Phase, PhaseMachine, Request};
-use cpr_model::trajectory::profile::{
+use cpr_cores::trajectory::jog::{clamp_to_cylinder, plan_to_target, Jog, TargetPlan};
+use cpr_cores::trajectory::measure::{ContactDetector, Descent, StrokeMeter};
+use cpr_cores::trajectory::paper::{paper_trajectory, PaperTrajectory};
+use cpr_cores::trajectory::phase::{Phase, PhaseMachine, Request};
+use cpr_cores::trajectory::profile::{
     peak_acceleration, peak_jerk, peak_velocity, smoothstep7, MotionSample, Move, MoveLimits,
 };
+use cpr_model::feasibility::{check_compression, check_stroke, max_stroke_depth, DEPTH_RESOLUTION};
 use cpr_model::workspace::usable_cylinder_closed_form;
 use cpr_model::RobotModel;
 use nalgebra::Vector3;
@@ -307,7 +305,7 @@ fn paper_approach_is_smooth_and_joins_eq_33_at_t0() {
     // And the approach and eq 33 are feasible for the prototype.
     let model = RobotModel::prototype();
     let path: Vec<_> = samples.iter().map(|(_, s)| s.position).collect();
-    cpr_model::trajectory::check_path(&model, path, 0.05).expect("feasible");
+    cpr_cores::trajectory::check_path(&model, path, 0.05).expect("feasible");
 }
 
 #[test]

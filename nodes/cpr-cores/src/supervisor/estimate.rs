@@ -2,8 +2,8 @@
 //! platform from the motor torques (quasi-static, through Jᵀ) and the tracking error in
 //! platform space. Pure: no I/O, no clocks.
 
-use cpr_model::dynamics::dynamics_at_screw_state;
-use cpr_model::tracking::external_force;
+use crate::observer::LoadObserver;
+use cpr_model::dynamics::{dynamics_at_screw_state, external_force};
 use cpr_model::RobotModel;
 use nalgebra::{Matrix3, Vector3};
 
@@ -43,27 +43,28 @@ pub fn linearise(
     })
 }
 
-/// Shortest interval over which a rate difference is taken as an acceleration (s).
-pub const MIN_DT: f64 = 5e-4;
-
 /// The force on the platform with the inertial terms: τ = M θ̈ + c θ̇ + G − r J⁻ᵀ F, so
-/// F = −Jᵀ (τ − M θ̈ − c θ̇ − G) / r, with θ̈ from differences of the measured rates, low-pass
-/// filtered at `bandwidth` (rad/s). Without the inertial terms a saturated torque in free
-/// motion (a controller catching up after late cycles) would read as hundreds of newtons.
+/// F = −Jᵀ τ_d / r with τ_d from the stack's one load observer ([`crate::observer`], the
+/// controller's too), low-pass filtered at `bandwidth` (rad/s). Without the inertial terms a
+/// saturated torque in free motion (a controller catching up after late cycles) would read
+/// as hundreds of newtons.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceEstimator {
-    pub bandwidth: f64,
+    observer: LoadObserver,
     estimate: Option<Vector3<f64>>,
-    previous: Option<(f64, Vector3<f64>)>,
 }
 
 impl ForceEstimator {
     pub fn new(bandwidth: f64) -> Self {
         ForceEstimator {
-            bandwidth,
+            observer: LoadObserver::new(bandwidth),
             estimate: None,
-            previous: None,
         }
+    }
+
+    /// Sets the filter bandwidth (rad/s).
+    pub fn set_bandwidth(&mut self, bandwidth: f64) {
+        self.observer.bandwidth = bandwidth;
     }
 
     /// The filtered estimate (N), None while unavailable (locked screws, no rates yet).
@@ -80,34 +81,20 @@ impl ForceEstimator {
         rates: &Vector3<f64>,
         torques: Option<&Vector3<f64>>,
     ) -> Option<Vector3<f64>> {
-        let previous = self.previous.replace((time, *rates));
-        let torques = match torques {
-            Some(t) if t.iter().all(|x| x.is_finite() && *x != 0.0) => t,
-            _ => {
-                self.estimate = None;
-                return None;
-            }
+        let Some(torques) = torques else {
+            self.observer.reset();
+            self.estimate = None;
+            return None;
         };
-        let Some((t0, rates0)) = previous else {
-            return self.estimate;
+        let Ok(dynamics) = dynamics_at_screw_state(model, angles, rates) else {
+            self.observer.reset();
+            self.estimate = None;
+            return None;
         };
-        let dt = time - t0;
-        if !(dt > 1e-6 && dt < 0.05) {
-            return self.estimate;
-        }
-        // The stamps are host arrival times: two replies taken in close together would make
-        // a small dt and a huge θ̈. Below 0.5 ms the rate difference counts over 0.5 ms.
-        let dt = dt.max(MIN_DT);
-        let dynamics = dynamics_at_screw_state(model, angles, rates).ok()?;
-        let acceleration = (rates - rates0) / dt;
-        let load = torques - dynamics.torque(rates, &acceleration);
-        let raw = external_force(model, &dynamics, &load)?;
-        let alpha = 1.0 - (-self.bandwidth * dt).exp();
-        let next = match self.estimate {
-            Some(e) => e + (raw - e) * alpha,
-            None => raw,
-        };
-        self.estimate = next.iter().all(|c| c.is_finite()).then_some(next);
+        self.estimate = self
+            .observer
+            .update(time, rates, torques, &dynamics)
+            .and_then(|load| external_force(model, &dynamics, &load));
         self.estimate
     }
 }

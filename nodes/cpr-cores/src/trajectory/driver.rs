@@ -1,53 +1,23 @@
 //! The logic of the `cpr-trajectory` node without its I/O: a [`Driver`] that takes the
 //! node's inputs (platform position, force estimate, e-stop, service requests, teleop,
 //! parameter changes) with their times and produces the setpoint for a given time and the
-//! status. The binary (`src/main.rs`) only moves messages in and out.
+//! status. The node binary only moves messages in and out.
 //!
 //! Times are seconds on the node's monotonic clock; the setpoint for time t is what the
 //! platform should do at t (the node evaluates at now + lookahead).
 
-use cpr_model::trajectory::compression::{
-    CompressionMode, CompressionPlan, CompressionSample, CompressionSettings, SegmentKind,
-};
-use cpr_model::trajectory::feasibility::{check_compression, check_path, check_position};
-use cpr_model::trajectory::jog::{in_cylinder, plan_to_target, Jog, TargetPath, TargetPlan};
-use cpr_model::trajectory::measure::{ContactDetector, Descent, StrokeMeter};
-use cpr_model::trajectory::paper::{PaperTrajectory, PERIOD};
-use cpr_model::trajectory::phase::{Phase, PhaseMachine, Request};
-use cpr_model::trajectory::profile::{MotionSample, Move, MoveLimits};
+use super::compression::{CompressionPlan, CompressionSample, CompressionSettings, SegmentKind};
+use super::jog::{in_cylinder, plan_to_target, Jog, TargetPath, TargetPlan};
+use super::measure::{ContactDetector, Descent, StrokeMeter};
+use super::paper::{PaperTrajectory, PERIOD};
+use super::phase::{Phase, PhaseMachine, Request};
+use super::profile::{MotionSample, Move, MoveLimits};
+use cpr_model::feasibility::{check_compression, check_path, check_position};
 use cpr_model::workspace::{usable_cylinder_closed_form, UsableCylinder};
 use cpr_model::RobotModel;
 use nalgebra::Vector3;
 
-/// What the generator produces: compressions, the paper's trajectory, or nothing (teleop and
-/// services only).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Cpr(CompressionMode),
-    Paper,
-    Idle,
-}
-
-/// Names accepted by the `mode` parameter and `set_mode`.
-pub const MODE_NAMES: [&str; 5] = ["continuous", "30:2", "15:2", "paper-trajectory", "idle"];
-
-impl Mode {
-    pub fn parse(name: &str) -> Option<Mode> {
-        match name {
-            "paper-trajectory" => Some(Mode::Paper),
-            "idle" => Some(Mode::Idle),
-            other => CompressionMode::parse(other).map(Mode::Cpr),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Cpr(m) => m.name(),
-            Mode::Paper => "paper-trajectory",
-            Mode::Idle => "idle",
-        }
-    }
-}
+pub use crate::vocabulary::{Mode, MODE_NAMES};
 
 /// Node configuration (parameters that are not compression settings).
 #[derive(Debug, Clone, PartialEq)]

@@ -1,5 +1,4 @@
-//! The paper's test trajectory (eq 33), in SI units:
-//! p(t) = (−0.030 sin πt, 0.030 cos πt, −0.110 + 0.020 cos(πt/2)) m, period 4 s,
+//! The paper's test trajectory (eq 33, `cpr_model::eq33`) as the trajectory node runs it,
 //! preceded by a smooth approach from wherever the platform is.
 //!
 //! The approach is a 7th-order Hermite move over [−T_a, 0] (default T_a = 2 s) from rest at
@@ -13,29 +12,8 @@
 //! eq 33 are ever commanded, so the feasibility check of one period covers them.
 
 use super::profile::{MotionSample, Move};
+pub use cpr_model::eq33::{paper_trajectory, PERIOD};
 use nalgebra::Vector3;
-use std::f64::consts::PI;
-
-/// Period of eq 33 (s).
-pub const PERIOD: f64 = 4.0;
-
-/// Eq 33 and its derivatives at time t ≥ 0 (s): position, velocity, acceleration, jerk.
-pub fn paper_trajectory(t: f64) -> MotionSample {
-    let w = PI;
-    let wz = PI / 2.0;
-    let (s, c) = (w * t).sin_cos();
-    let (sz, cz) = (wz * t).sin_cos();
-    MotionSample {
-        position: Vector3::new(-0.030 * s, 0.030 * c, -0.110 + 0.020 * cz),
-        velocity: Vector3::new(-0.030 * w * c, -0.030 * w * s, -0.020 * wz * sz),
-        acceleration: Vector3::new(0.030 * w * w * s, -0.030 * w * w * c, -0.020 * wz * wz * cz),
-        jerk: Vector3::new(
-            0.030 * w.powi(3) * c,
-            0.030 * w.powi(3) * s,
-            0.020 * wz.powi(3) * sz,
-        ),
-    }
-}
 
 /// Quintic smoothstep 10u³ − 15u⁴ + 6u⁵ with derivatives, and its integral from 0.
 fn smoothstep5(u: f64) -> (f64, f64, f64, f64) {

@@ -1,9 +1,9 @@
 //! The node's logic without DDS: the driver fed with positions, forces, requests, teleop.
 
-use cpr_model::trajectory::compression::{CompressionMode, CompressionSettings};
-use cpr_model::trajectory::phase::{Phase, Request};
+use cpr_cores::trajectory::compression::{CompressionMode, CompressionSettings};
+use cpr_cores::trajectory::phase::{Phase, Request};
+use cpr_cores::trajectory::{Config, Driver, Mode};
 use cpr_model::RobotModel;
-use cpr_trajectory::{Config, Driver, Mode};
 use nalgebra::Vector3;
 
 const DT: f64 = 0.001;

@@ -1,7 +1,6 @@
 //! The robot-model parameters every node that does kinematics or dynamics declares
 //! (`geometry.*`, `dynamics.*` of params/prototype.yaml), and the model built from them.
 
-use crate::node::RosNode;
 use cpr_model::params::PARAMETER_NAMES;
 use cpr_model::{ModelError, RobotModel, RobotParams};
 use cpr_params::ParameterDeclaration;
@@ -37,7 +36,7 @@ pub fn robot_parameter_declarations() -> Vec<ParameterDeclaration> {
         .collect()
 }
 
-/// The robot model from the node's parameters (validated).
-pub fn robot_model(node: &RosNode) -> Result<RobotModel, ModelError> {
-    RobotModel::new(RobotParams::from_lookup(|name| node.parameter_f64(name))?)
+/// The robot model from parameter values (`get` returns a parameter by name), validated.
+pub fn robot_model(get: impl Fn(&str) -> Option<f64>) -> Result<RobotModel, ModelError> {
+    RobotModel::new(RobotParams::from_lookup(get)?)
 }

@@ -8,54 +8,6 @@
 
 use super::profile::{smoothstep7, MotionSample};
 use nalgebra::Vector3;
-use std::fmt;
-
-/// Compression mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum CompressionMode {
-    /// Compressions without pauses (advanced airway in place).
-    Continuous,
-    /// 30 compressions, then a ventilation pause (adult, one or two rescuers).
-    ThirtyTwo,
-    /// 15 compressions, then a ventilation pause (the paper's; paediatric, two rescuers).
-    FifteenTwo,
-}
-
-impl CompressionMode {
-    /// `continuous`, `30:2` or `15:2` (the `CprStatus::MODE_*` names).
-    pub fn name(self) -> &'static str {
-        match self {
-            CompressionMode::Continuous => "continuous",
-            CompressionMode::ThirtyTwo => "30:2",
-            CompressionMode::FifteenTwo => "15:2",
-        }
-    }
-
-    /// Parses a mode name.
-    pub fn parse(name: &str) -> Option<CompressionMode> {
-        match name {
-            "continuous" => Some(CompressionMode::Continuous),
-            "30:2" => Some(CompressionMode::ThirtyTwo),
-            "15:2" => Some(CompressionMode::FifteenTwo),
-            _ => None,
-        }
-    }
-
-    /// Compressions per ventilation cycle; `None` when continuous.
-    pub fn compressions_per_cycle(self) -> Option<u32> {
-        match self {
-            CompressionMode::Continuous => None,
-            CompressionMode::ThirtyTwo => Some(30),
-            CompressionMode::FifteenTwo => Some(15),
-        }
-    }
-}
-
-impl fmt::Display for CompressionMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
 
 /// Rate, depth, mode and pause of the compressions.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,10 +21,9 @@ pub struct CompressionSettings {
     pub ventilation_pause: f64,
 }
 
-/// Guideline ranges.
-pub const RATE_RANGE_PER_MIN: (f64, f64) = (100.0, 120.0);
-pub const DEPTH_RANGE_M: (f64, f64) = (0.050, 0.060);
-pub const VENTILATION_PAUSE_RANGE_S: (f64, f64) = (0.0, 10.0);
+pub use crate::vocabulary::{
+    CompressionMode, DEPTH_RANGE_M, RATE_RANGE_PER_MIN, VENTILATION_PAUSE_RANGE_S,
+};
 
 impl Default for CompressionSettings {
     /// 102 /min (as LUCAS), 53 mm, continuous, 3 s pauses.

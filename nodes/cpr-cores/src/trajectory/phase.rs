@@ -12,33 +12,7 @@
 
 use std::fmt;
 
-/// Phase of the session (the `CprStatus::PHASE_*` names).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Phase {
-    Idle,
-    Adjust,
-    Active,
-    Paused,
-    Stopped,
-}
-
-impl Phase {
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Idle => "IDLE",
-            Phase::Adjust => "ADJUST",
-            Phase::Active => "ACTIVE",
-            Phase::Paused => "PAUSED",
-            Phase::Stopped => "STOPPED",
-        }
-    }
-}
-
-impl fmt::Display for Phase {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+pub use crate::vocabulary::Phase;
 
 /// A request (service call) to the machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

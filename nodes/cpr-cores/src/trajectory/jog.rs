@@ -2,7 +2,7 @@
 //! speed/acceleration/jerk-limited and confined to the usable cylinder (eq 18).
 
 use super::profile::{MotionSample, Move, MoveLimits};
-use crate::workspace::UsableCylinder;
+use cpr_model::workspace::UsableCylinder;
 use nalgebra::Vector3;
 
 /// Clamps a point into the cylinder (radius about the z axis, then height).

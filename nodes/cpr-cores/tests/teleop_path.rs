@@ -2,11 +2,11 @@
 //! sequence of targets and jogs arriving at any times, including new targets mid-move that
 //! make the platform brake — and within the teleop speed, acceleration and jerk limits.
 
-use cpr_model::trajectory::compression::CompressionSettings;
-use cpr_model::trajectory::jog::{in_cylinder, within_limits};
-use cpr_model::trajectory::profile::MotionSample;
+use cpr_cores::trajectory::compression::CompressionSettings;
+use cpr_cores::trajectory::jog::{in_cylinder, within_limits};
+use cpr_cores::trajectory::profile::MotionSample;
+use cpr_cores::trajectory::{Config, Driver, Mode};
 use cpr_model::RobotModel;
-use cpr_trajectory::{Config, Driver, Mode};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 

@@ -1,0 +1,481 @@
+//! The controller's core: computed torque with PD feedback (eq 28–31) at the rate joint
+//! states arrive, torque saturation, the load observer, and the safety rules that concern it:
+//!
+//! - a joint state older than `joint_state_timeout_cycles` cycles (judged by its stamp, the
+//!   time the drive sampled it) → zero torque and a fault; no joint state at all for that long
+//!   ([`ControllerCore::watchdog`]) → the same;
+//! - no fresh setpoint for `setpoint_timeout` s → hold the measured position;
+//! - e-stop → zero torque in the same cycle, latched until [`ControllerCore::reset`] with the
+//!   e-stop released;
+//! - joint setpoints beyond the prismatic limit are rejected, whoever sends them;
+//! - a screw at exactly zero torque is locked: the observer restarts ([`crate::observer`]).
+//!
+//! Each setpoint carries the time it is for; it is evaluated at the measurement's own stamp
+//! ([`setpoints::SetpointBuffer`]), so transport delay does not become tracking lag. Times
+//! are seconds on the node's clock. Nothing on this path allocates.
+
+pub mod setpoints;
+
+use crate::observer::LoadObserver;
+use cpr_model::control::{computed_torque_at, ControlOutput, PdGains, ScrewSetpoint, ScrewState};
+use cpr_model::dynamics::{dynamics_at_screw_state, external_force};
+use cpr_model::RobotModel;
+use nalgebra::Vector3;
+use setpoints::{SetpointBuffer, TimedSetpoint};
+use std::fmt;
+
+cpr_params::parameters! {
+    /// The controller's parameters (`/cpr/cpr_controller`), besides the robot model's.
+    pub struct ControllerParams {
+        /// K_P of eq 31 (1/s²), the paper's 625
+        kp: f64 = 625.0 => [range(0.0, 1e7)];
+        /// K_D of eq 31 (1/s), the paper's 50
+        kd: f64 = 50.0 => [range(0.0, 1e5)];
+        /// per-axis torque saturation (N·m)
+        torque_limit: f64 = 0.5 => [range(1e-4, 100.0)];
+        /// nominal control rate (Hz): the joint-state rate
+        rate_hz: f64 = 1000.0 => [range(10.0, 20000.0), read_only];
+        /// a joint state older than this many cycles (by its stamp) → zero torque and a fault
+        joint_state_timeout_cycles: f64 = 3.0 => [range(1.0, 1000.0)];
+        /// no setpoint for this long (s) → hold the current position
+        setpoint_timeout: f64 = 0.05 => [range(0.001, 10.0)];
+        /// add the load observer's estimate to the feed-forward
+        load_compensation: bool = true;
+        /// load observer bandwidth (rad/s)
+        observer_bandwidth: f64 = 150.0 => [range(1.0, 5000.0)];
+    }
+}
+
+impl ControllerParams {
+    /// The measurement age beyond which joint states are stale (s).
+    pub fn joint_state_timeout(&self) -> f64 {
+        self.joint_state_timeout_cycles / self.rate_hz
+    }
+}
+
+/// One joint state: screw angles θ (rad), rates (rad/s), measured torques (N·m, when the
+/// drive reports them), stamped with the time the drive sampled it (s, node clock).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointMeasurement {
+    pub stamp: f64,
+    pub angle: Vector3<f64>,
+    pub rate: Vector3<f64>,
+    pub effort: Option<Vector3<f64>>,
+}
+
+/// One joint setpoint: θ_d, θ̇_d, θ̈_d for the time `stamp` (s, node clock).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTarget {
+    pub stamp: f64,
+    pub angle: Vector3<f64>,
+    pub rate: Vector3<f64>,
+    pub acceleration: Vector3<f64>,
+}
+
+/// Why the controller commands zero torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    EStop,
+    /// The newest joint state is older than the limit (s).
+    StaleJointStates {
+        age: f64,
+    },
+    /// Non-finite values, or a state the model cannot evaluate.
+    BadMeasurement(BadMeasurement),
+}
+
+/// What was wrong with a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BadMeasurement {
+    NotFinite,
+    /// FK, the Jacobian or the dynamics failed at the measured state (unreachable, singular).
+    OutsideTheModel,
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Fault::EStop => f.write_str("e-stop"),
+            Fault::StaleJointStates { age } => {
+                write!(f, "joint states stale ({:.1} ms)", age * 1e3)
+            }
+            Fault::BadMeasurement(BadMeasurement::NotFinite) => {
+                f.write_str("bad measurement: not finite")
+            }
+            Fault::BadMeasurement(BadMeasurement::OutsideTheModel) => {
+                f.write_str("bad measurement: outside the model (unreachable or singular)")
+            }
+        }
+    }
+}
+
+/// A joint setpoint the controller refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetpointRejection {
+    NotFinite,
+    /// A nut beyond the prismatic limit ±S.
+    BeyondPrismaticLimit,
+}
+
+impl fmt::Display for SetpointRejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SetpointRejection::NotFinite => "rejected a joint setpoint: not finite",
+            SetpointRejection::BeyondPrismaticLimit => {
+                "rejected a joint setpoint: beyond the prismatic limit"
+            }
+        })
+    }
+}
+
+/// What one cycle commands and reports (the fields of /cpr/effort_command and
+/// /cpr/controller_state).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlCycle {
+    /// The torques to command (N·m); zero under a fault.
+    pub torque: Vector3<f64>,
+    pub output: ControlOutput,
+    pub fault: Option<Fault>,
+    /// True when this cycle starts a fault (none in the cycle before).
+    pub fault_onset: bool,
+    /// Age of the measurement when it was used (s).
+    pub measurement_age: f64,
+    /// The load observer's estimate τ_d (N·m), zero while unavailable.
+    pub load: Vector3<f64>,
+    /// The force on the platform that τ_d means (N, +z up).
+    pub external_force: Vector3<f64>,
+    /// The measurement's stamp.
+    pub stamp: f64,
+}
+
+/// Counters for /diagnostics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ControllerCounters {
+    pub cycles: u64,
+    pub faults: u64,
+    pub saturated_cycles: u64,
+    pub holds: u64,
+    pub rejected_setpoints: u64,
+}
+
+/// The controller between cycles.
+#[derive(Debug, Clone)]
+pub struct ControllerCore {
+    model: RobotModel,
+    params: ControllerParams,
+    gains: PdGains,
+    torque_limit: Vector3<f64>,
+    setpoints: SetpointBuffer,
+    last_setpoint_arrival: Option<f64>,
+    hold: Option<ScrewSetpoint>,
+    observer: LoadObserver,
+    estop_active: bool,
+    estop_latched: bool,
+    newest_stamp: Option<f64>,
+    last_fault: Option<Fault>,
+    last_force: Vector3<f64>,
+    counters: ControllerCounters,
+}
+
+impl ControllerCore {
+    pub fn new(model: RobotModel, params: ControllerParams) -> Self {
+        let mut core = ControllerCore {
+            model,
+            params: params.clone(),
+            gains: PdGains::paper(),
+            torque_limit: Vector3::zeros(),
+            setpoints: SetpointBuffer::default(),
+            last_setpoint_arrival: None,
+            hold: None,
+            observer: LoadObserver::new(params.observer_bandwidth),
+            estop_active: false,
+            estop_latched: false,
+            newest_stamp: None,
+            last_fault: None,
+            last_force: Vector3::zeros(),
+            counters: ControllerCounters::default(),
+        };
+        core.set_params(params);
+        core
+    }
+
+    /// New parameter values (run-time changes): effective from the next cycle.
+    pub fn set_params(&mut self, params: ControllerParams) {
+        self.gains = PdGains {
+            kp: Vector3::repeat(params.kp),
+            kd: Vector3::repeat(params.kd),
+        };
+        self.torque_limit = Vector3::repeat(params.torque_limit);
+        self.observer.bandwidth = params.observer_bandwidth;
+        self.params = params;
+    }
+
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    pub fn counters(&self) -> ControllerCounters {
+        self.counters
+    }
+
+    pub fn estop_latched(&self) -> bool {
+        self.estop_latched
+    }
+
+    /// The fault of the last cycle, if any.
+    pub fn fault(&self) -> Option<Fault> {
+        self.last_fault
+    }
+
+    /// The contact-force estimate of the last cycle (N).
+    pub fn external_force(&self) -> Vector3<f64> {
+        self.last_force
+    }
+
+    /// Whether a measurement has been seen.
+    pub fn has_measurements(&self) -> bool {
+        self.newest_stamp.is_some()
+    }
+
+    /// A joint setpoint arrived at `now`. Setpoints beyond the prismatic limit |d| ≤ S or
+    /// not finite are refused and counted.
+    pub fn joint_setpoint(
+        &mut self,
+        now: f64,
+        target: &JointTarget,
+    ) -> Result<(), SetpointRejection> {
+        let finite = [target.angle, target.rate, target.acceleration]
+            .iter()
+            .all(|v| v.iter().all(|c| c.is_finite()))
+            && target.stamp.is_finite();
+        if !finite {
+            self.counters.rejected_setpoints += 1;
+            return Err(SetpointRejection::NotFinite);
+        }
+        let stroke = self.model.geometry().half_stroke;
+        let within = self
+            .model
+            .nut_displacements(&target.angle)
+            .iter()
+            .all(|d| d.abs() <= stroke + 1e-9);
+        if !within {
+            self.counters.rejected_setpoints += 1;
+            return Err(SetpointRejection::BeyondPrismaticLimit);
+        }
+        self.setpoints.push(TimedSetpoint {
+            time: target.stamp,
+            setpoint: ScrewSetpoint {
+                angle: target.angle,
+                rate: target.rate,
+                acceleration: target.acceleration,
+            },
+        });
+        self.last_setpoint_arrival = Some(now);
+        Ok(())
+    }
+
+    /// The e-stop as all its publishers say it now; true latches. Returns true when this call
+    /// latched it (the shell then commands zero torque at once).
+    pub fn estop(&mut self, asserted: bool) -> bool {
+        self.estop_active = asserted;
+        if asserted && !self.estop_latched {
+            self.estop_latched = true;
+            self.observer.reset();
+            return true;
+        }
+        false
+    }
+
+    /// `~/reset`: clears the e-stop latch once the e-stop is released; the setpoints of before
+    /// are dropped (the next cycle holds the measured position until new ones arrive).
+    pub fn reset(&mut self) -> Result<&'static str, &'static str> {
+        if self.estop_active {
+            return Err("e-stop is still active");
+        }
+        self.estop_latched = false;
+        self.setpoints.clear();
+        self.hold = None;
+        Ok("e-stop latch cleared")
+    }
+
+    fn zero_cycle(&self, stamp: f64, age: f64, output: ControlOutput) -> ControlCycle {
+        ControlCycle {
+            torque: Vector3::zeros(),
+            output: ControlOutput {
+                torque: Vector3::zeros(),
+                feedforward: Vector3::zeros(),
+                feedback: Vector3::zeros(),
+                saturated: [false; 3],
+                ..output
+            },
+            fault: None,
+            fault_onset: false,
+            measurement_age: age,
+            load: Vector3::zeros(),
+            external_force: Vector3::zeros(),
+            stamp,
+        }
+    }
+
+    fn finish(&mut self, mut cycle: ControlCycle, fault: Option<Fault>) -> ControlCycle {
+        let onset = match (fault, self.last_fault) {
+            (Some(now), Some(before)) => {
+                std::mem::discriminant(&now) != std::mem::discriminant(&before)
+            }
+            (Some(_), None) => true,
+            _ => false,
+        };
+        if onset {
+            self.counters.faults += 1;
+        }
+        if fault.is_some() {
+            self.observer.reset();
+        }
+        self.last_fault = fault;
+        cycle.fault = fault;
+        cycle.fault_onset = onset;
+        self.last_force = cycle.external_force;
+        cycle
+    }
+
+    /// One cycle for one joint state received at `now`.
+    pub fn measurement(&mut self, now: f64, m: &JointMeasurement) -> ControlCycle {
+        self.counters.cycles += 1;
+        self.newest_stamp = Some(self.newest_stamp.map_or(m.stamp, |s| s.max(m.stamp)));
+        let age = now - m.stamp;
+        let empty = ControlOutput {
+            torque: Vector3::zeros(),
+            position_error: Vector3::zeros(),
+            velocity_error: Vector3::zeros(),
+            feedforward: Vector3::zeros(),
+            feedback: Vector3::zeros(),
+            saturated: [false; 3],
+        };
+        let finite = [m.angle, m.rate, m.effort.unwrap_or_default()]
+            .iter()
+            .all(|v| v.iter().all(|c| c.is_finite()))
+            && m.stamp.is_finite();
+        if !finite {
+            let cycle = self.zero_cycle(m.stamp, age, empty);
+            return self.finish(
+                cycle,
+                Some(Fault::BadMeasurement(BadMeasurement::NotFinite)),
+            );
+        }
+        let screw = ScrewState {
+            angle: m.angle,
+            rate: m.rate,
+        };
+        // Fresh setpoints are evaluated at the measurement time; otherwise hold the position.
+        let fresh = self
+            .last_setpoint_arrival
+            .is_some_and(|t| now - t <= self.params.setpoint_timeout);
+        let setpoint = match (fresh, self.setpoints.evaluate_at(m.stamp)) {
+            (true, Some(s)) => {
+                self.hold = None;
+                s
+            }
+            _ => {
+                if self.hold.is_none() {
+                    self.counters.holds += 1;
+                }
+                *self.hold.get_or_insert(ScrewSetpoint {
+                    angle: screw.angle,
+                    rate: Vector3::zeros(),
+                    acceleration: Vector3::zeros(),
+                })
+            }
+        };
+        let errors = ControlOutput {
+            position_error: setpoint.angle - screw.angle,
+            velocity_error: setpoint.rate - screw.rate,
+            ..empty
+        };
+        if self.estop_latched {
+            let cycle = self.zero_cycle(m.stamp, age, errors);
+            return self.finish(cycle, Some(Fault::EStop));
+        }
+        let timeout = self.params.joint_state_timeout();
+        if age > timeout {
+            let cycle = self.zero_cycle(m.stamp, age, errors);
+            return self.finish(cycle, Some(Fault::StaleJointStates { age }));
+        }
+        let Ok(dynamics) = dynamics_at_screw_state(&self.model, &screw.angle, &screw.rate) else {
+            let cycle = self.zero_cycle(m.stamp, age, errors);
+            return self.finish(
+                cycle,
+                Some(Fault::BadMeasurement(BadMeasurement::OutsideTheModel)),
+            );
+        };
+        let limit = self.torque_limit;
+        let load = m
+            .effort
+            .and_then(|effort| {
+                self.observer
+                    .update(m.stamp, &screw.rate, &effort, &dynamics)
+            })
+            .map(|estimate| Vector3::from_fn(|i, _| estimate[i].clamp(-limit[i], limit[i])))
+            .unwrap_or_default();
+        if m.effort.is_none() {
+            self.observer.reset();
+        }
+        let compensation = if self.params.load_compensation {
+            load
+        } else {
+            Vector3::zeros()
+        };
+        let force = external_force(&self.model, &dynamics, &load).unwrap_or_default();
+        let output = computed_torque_at(
+            &dynamics,
+            &screw,
+            &setpoint,
+            &self.gains,
+            &self.torque_limit,
+            &compensation,
+        );
+        if output.saturated.iter().any(|s| *s) {
+            self.counters.saturated_cycles += 1;
+        }
+        let cycle = ControlCycle {
+            torque: output.torque,
+            output,
+            fault: None,
+            fault_onset: false,
+            measurement_age: age,
+            load,
+            external_force: force,
+            stamp: m.stamp,
+        };
+        self.finish(cycle, None)
+    }
+
+    /// Called every control period: when the newest joint state is older than the limit, the
+    /// cycle of zero torque to command now (a fault); None while states are fresh or none was
+    /// ever seen (the drive holds zero torque until the first command anyway).
+    pub fn watchdog(&mut self, now: f64) -> Option<ControlCycle> {
+        let newest = self.newest_stamp?;
+        let age = now - newest;
+        if age <= self.params.joint_state_timeout() {
+            return None;
+        }
+        let empty = ControlOutput {
+            torque: Vector3::zeros(),
+            position_error: Vector3::zeros(),
+            velocity_error: Vector3::zeros(),
+            feedforward: Vector3::zeros(),
+            feedback: Vector3::zeros(),
+            saturated: [false; 3],
+        };
+        let fault = if self.estop_latched {
+            Fault::EStop
+        } else {
+            Fault::StaleJointStates { age }
+        };
+        let cycle = self.zero_cycle(newest, age, empty);
+        Some(self.finish(cycle, Some(fault)))
+    }
+}

@@ -5,7 +5,12 @@
 //! cpr-bag report BAG [--json]            CPR review and control view
 //! cpr-bag plot   BAG [--out DIR]         tracking_error, depth, rate, latency (.png + .svg)
 //! cpr-bag export BAG [--out DIR] [--topic T]...   one CSV per topic
+//! cpr-bag recover BAG [--json]           rewrites a bag whose recorder died
+//! cpr-bag play   BAG [--rate R] [--loop] [--topic T]... [--delay S] [--clock [HZ]] [--ros-args ...]
 //! ```
+//! `play` runs the player `cpr-play` (crate `cpr-recorder`, the only part that needs DDS)
+//! with the same arguments, found next to `cpr-bag` or on PATH ([`player`]); this crate
+//! links no DDS (`tests/offline.rs` checks it).
 //! `BAG` is a bag directory or one `.mcap` file. Every pass streams the bag once; memory is
 //! O(strokes + pauses + events), not O(messages).
 //!
@@ -60,12 +65,13 @@
 //! # Modules
 //! [`analysis`] (streaming accumulators, the report), [`strokes`] (stroke timing around
 //! `cpr_model`'s `StrokeMeter`), [`stats`], [`bag`] (one pass over a bag with a progress
-//! bar), [`plot`], [`export`], [`synth`] (synthetic sessions with known truth, for tests
+//! bar), [`plot`], [`export`], [`player`] (where `cpr-play` is), [`synth`] (synthetic sessions with known truth, for tests
 //! and benchmarks).
 
 pub mod analysis;
 pub mod bag;
 pub mod export;
+pub mod player;
 pub mod plot;
 pub mod stats;
 pub mod strokes;

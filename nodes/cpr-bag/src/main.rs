@@ -4,7 +4,7 @@
 use clap::{Parser, Subcommand};
 use cpr_bag::analysis::Report;
 use cpr_bag::bag::{self, DamageReport, Failure};
-use cpr_bag::{export, plot, BagReport, EXIT_BAD_INPUT, EXIT_DAMAGED, EXIT_OUTPUT};
+use cpr_bag::{export, player, plot, BagReport, EXIT_BAD_INPUT, EXIT_DAMAGED, EXIT_OUTPUT};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -14,7 +14,7 @@ const PROGRAM: &str = "cpr-bag";
 #[derive(Parser)]
 #[command(
     name = "cpr-bag",
-    about = "Offline analysis of rosbag2 MCAP bags of the CPR robot (no DDS but for play)",
+    about = "Offline analysis of rosbag2 MCAP bags of the CPR robot (no DDS; play runs cpr-play)",
     after_help = "Exit codes: 0 done; 1 the output could not be written; 2 bad input (missing path, \
 not a bag, bad arguments); 3 the bag is damaged or truncated: the output covers what could be \
 read and a line on stderr says where reading stopped.\n\nJSON keys (report --json): see the crate \
@@ -73,30 +73,28 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Republishes the bag onto DDS at the recorded timing (the only command that opens a
-    /// DDS participant); `--ros-args ...` at the end go to the player's node. Prints one JSON
-    /// line with what was published.
+    /// Republishes the bag onto DDS at the recorded timing: runs the player cpr-play (crate
+    /// cpr-recorder; next to cpr-bag, else on PATH) with these arguments: BAG [--rate R]
+    /// [--loop] [--topic PATTERN]... [--delay S] [--clock [HZ]] [--ros-args ...]. Its
+    /// output and exit code are the command's (see cpr-bag play --help).
+    #[command(disable_help_flag = true)]
     Play {
-        /// Bag directory or .mcap file.
-        bag: PathBuf,
-        /// Playback speed factor (2 = twice as fast), > 0.
-        #[arg(long, default_value_t = 1.0)]
-        rate: f64,
-        /// Start again at the end, until interrupted.
-        #[arg(long = "loop")]
-        loop_playback: bool,
-        /// Topic patterns to replay (`*` within a name segment, `**` across; repeatable).
-        #[arg(long = "topic")]
-        topics: Vec<String>,
-        /// Seconds to wait after creating the publishers, for subscribers to discover them.
-        #[arg(long, default_value_t = 1.0)]
-        delay: f64,
+        /// cpr-play's arguments.
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "ARGS"
+        )]
+        args: Vec<String>,
     },
 }
 
 fn main() -> ExitCode {
-    // `--ros-args` and all after it belong to the player's ROS node (cpr-bag play).
     let mut args: Vec<String> = std::env::args().collect();
+    // Everything after `play` is the player's, verbatim (its own options and --ros-args).
+    if args.get(1).map(String::as_str) == Some("play") {
+        return play(&args[2..]);
+    }
     let ros_args = match args.iter().position(|a| a == "--ros-args") {
         Some(i) => args.split_off(i),
         None => Vec::new(),
@@ -132,13 +130,9 @@ fn main() -> ExitCode {
         Command::Plot { bag, out } => plot_cmd(&bag, &out),
         Command::Export { bag, out, topics } => export_cmd(&bag, &out, &topics),
         Command::Recover { bag, json } => recover(&bag, json),
-        Command::Play {
-            bag,
-            rate,
-            loop_playback,
-            topics,
-            delay,
-        } => play(bag, rate, loop_playback, topics, delay, ros_args),
+        // Not reached: `play` as the first argument goes to the player before clap parses
+        // (verbatim); this arm would do the same.
+        Command::Play { args } => return play(&[args, ros_args].concat()),
     };
     match result {
         Ok(None) => ExitCode::SUCCESS,
@@ -231,30 +225,32 @@ fn recover(bag: &Path, json: bool) -> Outcome {
     Ok(None)
 }
 
-/// `cpr-bag play`: [`cpr_recorder::run_play`] with the command line's options.
-fn play(
-    bag: PathBuf,
-    rate: f64,
-    loop_playback: bool,
-    topics: Vec<String>,
-    delay: f64,
-    ros_args: Vec<String>,
-) -> Outcome {
-    if !(rate.is_finite() && rate > 0.0) {
-        return Err(Failure::BadInput(format!("--rate {rate}: must be > 0")));
-    }
-    if !(delay.is_finite() && delay >= 0.0) {
-        return Err(Failure::BadInput(format!("--delay {delay}: must be ≥ 0 s")));
-    }
-    let mut options = cpr_recorder::PlayOptions::new(bag);
-    options.rate = rate;
-    options.loop_playback = loop_playback;
-    options.topics = topics;
-    options.delay = std::time::Duration::from_secs_f64(delay);
-    options.ros_args = ros_args;
-    let report = cpr_recorder::run_play(options).map_err(Failure::BadInput)?;
-    println!("{}", report.to_json());
-    Ok(None)
+/// `cpr-bag play ARGS...`: becomes `cpr-play ARGS...` (exec), found next to this program,
+/// else on PATH ([`player::locate`]); not found: one line, exit 2.
+fn play(args: &[String]) -> ExitCode {
+    let exe_dir = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf));
+    let path = std::env::var_os("PATH");
+    let Some(program) = player::locate(player::PLAYER, exe_dir.as_deref(), path.as_deref()) else {
+        eprintln!("{PROGRAM}: {}", player::not_found_line(exe_dir.as_deref()));
+        return ExitCode::from(EXIT_BAD_INPUT);
+    };
+    let mut command = std::process::Command::new(&program);
+    command.args(args);
+    #[cfg(unix)]
+    let error = {
+        use std::os::unix::process::CommandExt;
+        // Only returns if the exec failed.
+        command.exec()
+    };
+    #[cfg(not(unix))]
+    let error = match command.status() {
+        Ok(status) => return ExitCode::from(status.code().unwrap_or(1).clamp(0, 255) as u8),
+        Err(e) => e,
+    };
+    eprintln!("{PROGRAM}: cannot run {}: {error}", program.display());
+    ExitCode::from(EXIT_BAD_INPUT)
 }
 
 fn print_json<T: Serialize>(v: &T) -> Result<(), Failure> {

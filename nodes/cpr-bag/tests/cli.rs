@@ -327,3 +327,108 @@ fn bad_input_is_one_line_and_exit_2() {
     let out = cpr_bag(&["frobnicate", "x"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `cpr-bag play` runs `cpr-play`: a copy of cpr-bag (hard link where possible) alone in a
+/// directory `bin`, stand-in players that write their arguments to `<player>.args`, print
+/// a line naming themselves and exit with a code of their own, and a PATH of our choosing.
+struct PlayRig {
+    dir: tempfile::TempDir,
+}
+
+impl PlayRig {
+    fn new() -> PlayRig {
+        let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+        for d in ["bin", "path", "empty"] {
+            std::fs::create_dir(dir.path().join(d)).unwrap();
+        }
+        let copy = dir.path().join("bin/cpr-bag");
+        if std::fs::hard_link(env!("CARGO_BIN_EXE_cpr-bag"), &copy).is_err() {
+            std::fs::copy(env!("CARGO_BIN_EXE_cpr-bag"), &copy).unwrap();
+        }
+        PlayRig { dir }
+    }
+
+    fn player(&self, sub: &str, label: &str, code: i32) -> PathBuf {
+        use std::os::unix::fs::PermissionsExt;
+        let p = self.dir.path().join(sub).join("cpr-play");
+        let script = format!(
+            "#!/bin/sh\nfor a in \"$@\"; do printf '%s\\n' \"$a\"; done > \"$0.args\"\n\
+             echo '{{\"player\":\"{label}\"}}'\nexit {code}\n"
+        );
+        std::fs::write(&p, script).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+        p
+    }
+
+    fn run(&self, path_dir: &str, args: &[&str]) -> Output {
+        Command::new(self.dir.path().join("bin/cpr-bag"))
+            .args(args)
+            .env("PATH", self.dir.path().join(path_dir))
+            .output()
+            .expect("runs cpr-bag")
+    }
+}
+
+fn args_seen(player: &Path) -> Vec<String> {
+    let mut file = player.as_os_str().to_owned();
+    file.push(".args");
+    std::fs::read_to_string(&file)
+        .unwrap_or_else(|e| panic!("{}: {e}", player.display()))
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn play_runs_cpr_play_with_the_same_arguments_and_exit_code() {
+    let rig = PlayRig::new();
+    let next_to = rig.player("bin", "next to cpr-bag", 7);
+    let on_path = rig.player("path", "on PATH", 5);
+    let args = [
+        "my bag",
+        "--rate",
+        "2",
+        "--clock",
+        "--topic",
+        "/cpr/**",
+        "--ros-args",
+        "-r",
+        "__node:=replay",
+    ];
+    let play: Vec<&str> = std::iter::once("play").chain(args).collect();
+    // The one next to cpr-bag first, as cpr-launch finds its nodes.
+    let out = rig.run("path", &play);
+    assert_eq!(out.status.code(), Some(7), "{out:?}");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        r#"{"player":"next to cpr-bag"}"#
+    );
+    assert_eq!(args_seen(&next_to), args);
+    // Even --help is the player's.
+    let out = rig.run("path", &["play", "--help"]);
+    assert_eq!(out.status.code(), Some(7));
+    assert_eq!(args_seen(&next_to), ["--help"]);
+    // Else the one on PATH.
+    std::fs::remove_file(&next_to).unwrap();
+    let out = rig.run("path", &play);
+    assert_eq!(out.status.code(), Some(5), "{out:?}");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        r#"{"player":"on PATH"}"#
+    );
+    assert_eq!(args_seen(&on_path), args);
+}
+
+#[test]
+fn play_without_cpr_play_is_one_line_naming_it_and_exit_2() {
+    let rig = PlayRig::new();
+    let out = rig.run("empty", &["play", "some-bag", "--rate", "2"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.starts_with("cpr-bag: "), "{stderr}");
+    for part in ["cpr-play", "PATH", "cargo build", "-p cpr-recorder"] {
+        assert!(stderr.contains(part), "{part}: {stderr}");
+    }
+    assert!(out.stdout.is_empty());
+}

@@ -1,5 +1,6 @@
 //! `cpr-recorder`: records the CPR stack's topics to a rosbag2 bag (MCAP, crate
-//! `rosbag2-mcap`) and replays bags onto DDS ([`run_play`]).
+//! `rosbag2-mcap`) and replays bags onto DDS ([`run_play`], program `cpr-play`, which
+//! `cpr-bag play` runs), with the bag's time on /clock if asked.
 //!
 //! Recording: every `/cpr` topic, `/diagnostics` and `/rosout` by default (parameters
 //! `include`/`exclude`), topics discovered while running picked up; the serialized bytes

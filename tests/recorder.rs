@@ -1,6 +1,7 @@
 //! The recorder (issue 6) against the running stack, each test in its own network namespace:
 //! a bag of the stack read back with rosbag2-mcap and decoded with cpr-msgs (and by the
-//! Python `mcap` reader), kill -9 and recovery, a full disk, replay with `cpr-bag play`, and
+//! Python `mcap` reader), kill -9 and recovery, a full disk, replay with `cpr-bag play`
+//! (which runs `cpr-play`; with `--clock`, the bag's time on /clock), and
 //! `cpr-launch sim --record DIR`.
 
 use cpr_integration_tests::{binary, repo_root, ChildGuard, NetNs, Stack};
@@ -619,6 +620,153 @@ fn play_republishes_at_the_recorded_timing() {
     assert!(
         (heard - recorded_span / 2.0).abs() < 0.1 * recorded_span / 2.0 + 0.03,
         "heard {heard:.3} s for {recorded_span:.3} s recorded at rate 2"
+    );
+}
+
+/// A bag of /cpr/joint_states at 100 Hz for 3 s, logged from `t0_ns` on (written with
+/// rosbag2-mcap, no stack); the log times of its messages.
+fn joint_states_bag(bag: &Path, t0_ns: u64) -> Vec<u64> {
+    let mut writer = rosbag2_mcap::BagWriter::create(bag, Default::default()).expect("bag");
+    let topic = writer
+        .add_topic(&rosbag2_mcap::TopicInfo {
+            name: JOINT_STATES.into(),
+            type_name: JointState::ROS_NAME.into(),
+            definition: JointState::definition(),
+            offered_qos_profiles: String::new(),
+        })
+        .expect("topic");
+    let times: Vec<u64> = (0..300).map(|k| t0_ns + k * 10_000_000).collect();
+    for (k, &t) in times.iter().enumerate() {
+        let state = JointState {
+            header: cpr_msgs::std_msgs::Header {
+                stamp: cpr_msgs::builtin_interfaces::Time::from_nanos(t as i64),
+                frame_id: String::new(),
+            },
+            name: vec!["screw_1".into(), "screw_2".into(), "screw_3".into()],
+            position: vec![0.01 * k as f64; 3],
+            velocity: vec![0.0; 3],
+            effort: vec![0.0; 3],
+        };
+        let payload = cpr_msgs::cdr::to_payload(&state).expect("CDR");
+        writer
+            .write(topic, k as u32 + 1, t, t, &payload)
+            .expect("write");
+    }
+    writer.finish().expect("finish");
+    times
+}
+
+#[test]
+fn play_with_clock_publishes_the_bag_time_at_the_playback_rate() {
+    let scratch = Scratch::new("play-clock");
+    let bag = scratch.0.join("bag");
+    // 2023-11-14: far from today, so a clock taken from the wall would be out of bounds.
+    let t0_ns = 1_700_000_000_250_000_000;
+    let times = joint_states_bag(&bag, t0_ns);
+    let (first, last) = (times[0], times[times.len() - 1]);
+    let span_s = (last - first) as f64 * 1e-9;
+
+    let ns = NetNs::new("play-clock");
+    let mut probe = ns.command(binary("cpr-probe"));
+    probe.args([
+        "echo",
+        "/clock",
+        "rosgraph_msgs/msg/Clock",
+        "--count",
+        "100000",
+        "--timeout",
+        "6",
+    ]);
+    let probe = ChildGuard::spawn("cpr-probe", probe);
+    // The user's command: cpr-bag play runs cpr-play; --clock without HZ is 40 Hz.
+    let mut play = ns.command(binary("cpr-bag"));
+    play.arg("play")
+        .arg(&bag)
+        .args(["--rate", "2", "--delay", "2", "--clock"]);
+    let played = ChildGuard::spawn("cpr-bag-play", play)
+        .wait_with_timeout(Duration::from_secs(15))
+        .expect("cpr-bag play ends");
+    assert!(
+        played.status.success(),
+        "{}",
+        String::from_utf8_lossy(&played.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&played.stdout).trim()).expect("JSON report");
+    assert_eq!(
+        report["published"].as_u64(),
+        Some(times.len() as u64),
+        "{report}"
+    );
+    let echoed = probe
+        .wait_with_timeout(Duration::from_secs(12))
+        .expect("probe ends");
+    // (receive time s, clock ns)
+    let heard: Vec<(f64, u64)> = String::from_utf8_lossy(&echoed.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .map(|v| {
+            let c: cpr_msgs::rosgraph_msgs::Clock =
+                serde_json::from_value(v["msg"].clone()).expect("a Clock");
+            (v["t"].as_f64().unwrap(), c.clock.to_nanos() as u64)
+        })
+        .collect();
+    let published = report["clock_published"].as_u64().unwrap_or(0);
+    assert!(
+        heard.len() >= 20,
+        "probe heard {} /clock messages of {published} published: {}",
+        heard.len(),
+        String::from_utf8_lossy(&echoed.stderr)
+    );
+    let clocks: Vec<u64> = heard.iter().map(|h| h.1).collect();
+    // The bag's time, not the wall's: within the recorded log times, never going back.
+    assert!(
+        clocks.iter().all(|&c| (first..=last).contains(&c)),
+        "clock outside the bag's [{first}, {last}] ns: {clocks:?}"
+    );
+    assert!(
+        clocks.windows(2).all(|w| w[0] <= w[1]),
+        "clock went back: {clocks:?}"
+    );
+    // The whole bag is covered: from its first log time to its last (2 ticks of slack:
+    // at 40 Hz and rate 2 a tick is 50 ms of bag time).
+    let (c0, c1) = (clocks[0], clocks[clocks.len() - 1]);
+    assert!(
+        c0 - first <= 100_000_000 && last - c1 <= 100_000_000,
+        "clock heard from {:.3} s to {:.3} s of a {span_s:.3} s bag",
+        (c0 - first) as f64 * 1e-9,
+        (c1 - first) as f64 * 1e-9
+    );
+    // Loose wall checks: the clock runs at twice the wall rate (least squares over all
+    // samples) and steps by rate / 40 Hz = 50 ms of bag time (median).
+    let n = heard.len() as f64;
+    let (mt, mc) = heard.iter().fold((0.0, 0.0), |(a, b), &(t, c)| {
+        (a + t / n, b + (c - first) as f64 * 1e-9 / n)
+    });
+    let (sxy, sxx) = heard.iter().fold((0.0, 0.0), |(a, b), &(t, c)| {
+        let (dt, dc) = (t - mt, (c - first) as f64 * 1e-9 - mc);
+        (a + dt * dc, b + dt * dt)
+    });
+    let slope = sxy / sxx;
+    let mut steps: Vec<u64> = clocks.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_unstable();
+    let median_step_s = steps[steps.len() / 2] as f64 * 1e-9;
+    eprintln!(
+        "play --rate 2 --clock: {} of {published} /clock heard, bag time {:.3}..{:.3} s of \
+         {span_s:.3} s, {slope:.3} bag s per wall s, median step {:.1} ms",
+        heard.len(),
+        (c0 - first) as f64 * 1e-9,
+        (c1 - first) as f64 * 1e-9,
+        median_step_s * 1e3
+    );
+    assert!(
+        (1.7..=2.3).contains(&slope),
+        "clock ran at {slope:.3}× the wall clock at rate 2"
+    );
+    assert!(
+        (0.040..=0.060).contains(&median_step_s),
+        "median /clock step {:.1} ms of bag time (40 Hz at rate 2: 50 ms)",
+        median_step_s * 1e3
     );
 }
 

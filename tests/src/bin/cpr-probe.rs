@@ -325,6 +325,7 @@ macro_rules! by_type {
             "cpr_msgs/msg/CprStatus" => $f::<CprStatus>($($args),*).await,
             "diagnostic_msgs/msg/DiagnosticArray" => $f::<DiagnosticArray>($($args),*).await,
             "rcl_interfaces/msg/Log" => $f::<cpr_msgs::rcl_interfaces::Log>($($args),*).await,
+            "rosgraph_msgs/msg/Clock" => $f::<cpr_msgs::rosgraph_msgs::Clock>($($args),*).await,
             other => exit_bad_input(PROGRAM, format!("message type {other} is not supported")),
         }
     };

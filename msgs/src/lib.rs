@@ -31,6 +31,7 @@ pub mod diagnostic_msgs;
 pub mod diagnostics;
 pub mod geometry_msgs;
 pub mod lifecycle_msgs;
+pub mod qos;
 pub mod rcl_interfaces;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;

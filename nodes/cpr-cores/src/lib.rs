@@ -21,6 +21,7 @@ pub mod controller;
 pub mod ik;
 pub mod messages;
 pub mod observer;
+pub mod presets;
 pub mod robot;
 pub mod supervisor;
 pub mod trajectory;

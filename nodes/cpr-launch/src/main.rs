@@ -22,8 +22,6 @@ const PROGRAM: &str = "cpr-launch";
 /// The launch file of `cpr-launch sim`.
 const SIM_LAUNCH: &str = include_str!("../../../launch-scripts/sim.yaml");
 /// The parameters `cpr-launch sim` uses when no `--params` is given.
-/// Where the simulated chest is, m in cpr_base (for `cpr` and `idle`).
-const SIM_CHEST_HEIGHT: &str = "-0.128";
 const SIM_PARAMS: &str = include_str!("../../../params/sim.yaml");
 
 #[derive(Parser, Debug)]
@@ -111,24 +109,20 @@ fn main() {
                     p
                 }
             };
-            // Against the chest the paper's PD (K_P = 625, K_D = 50 on the tiny joint inertia
-            // of eq 24) is far too soft: the cpr mode uses ω_n = 100 rad/s with the
-            // disturbance observer; eq 33 runs with the paper's gains, in free motion as in the
-            // paper (its lowest point, z = −130 mm, would touch the chest at −128 mm).
-            let (trajectory_mode, auto_start, kp, kd, chest_height) = match mode.as_str() {
-                "cpr" => (
-                    compression_mode(&params_path),
-                    "true",
-                    "10000.0",
-                    "200.0",
-                    SIM_CHEST_HEIGHT,
-                ),
-                "paper-trajectory" => ("paper-trajectory", "true", "625.0", "50.0", "off"),
-                _ => ("idle", "false", "625.0", "50.0", SIM_CHEST_HEIGHT),
-            };
-            variables.insert("chest_height".into(), chest_height.into());
-            variables.insert("kp".into(), kp.into());
-            variables.insert("kd".into(), kd.into());
+            // The run modes are cpr_cores::presets' (shared with cpr-sim).
+            let preset = cpr_cores::presets::sim_mode(&mode)
+                .unwrap_or_else(|| bad_input(format!("--mode {mode}: unknown")));
+            let trajectory_mode = preset
+                .trajectory_mode
+                .unwrap_or_else(|| compression_mode(&params_path));
+            let auto_start = if preset.auto_start { "true" } else { "false" };
+            let (kp, kd) = (format!("{:?}", preset.gains.0), format!("{:?}", preset.gains.1));
+            let chest_height = preset
+                .chest_height
+                .map_or_else(|| "off".to_string(), |z| format!("{z:?}"));
+            variables.insert("chest_height".into(), chest_height);
+            variables.insert("kp".into(), kp);
+            variables.insert("kd".into(), kd);
             variables.insert("mode".into(), mode.clone());
             variables.insert("trajectory_mode".into(), trajectory_mode.into());
             variables.insert("auto_start".into(), auto_start.into());
@@ -209,11 +203,7 @@ fn compression_mode(params: &std::path::Path) -> &'static str {
             .get("mode")
             .and_then(|v| v.as_str().map(str::to_owned))
     });
-    match mode.as_deref() {
-        Some("30:2") => "30:2",
-        Some("15:2") => "15:2",
-        _ => "continuous",
-    }
+    cpr_cores::presets::compression_mode_of(mode.as_deref())
 }
 
 /// A params file must exist and parse before anything starts.

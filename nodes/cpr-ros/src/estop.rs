@@ -22,7 +22,7 @@
 //! recommended way, so that a node that starts late still learns the e-stop.
 
 use crate::node::{RosNode, StartupError};
-use crate::qos::TopicRole;
+use crate::qos::{RoleProfile, TopicRole};
 use cpr_msgs::std_msgs::Bool;
 use futures::{Stream, StreamExt};
 use ros2_client::qos::{Durability, History, WhenFull};

@@ -26,7 +26,7 @@ pub use environment::{DdsEnvironment, DiscoveryRange};
 pub use estop::{EstopInput, EstopSample, EstopVotes};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};
-pub use qos::TopicRole;
+pub use qos::{RoleProfile, TopicRole};
 pub use shell::{NodeShell, RateLimitedLog};
 pub use shutdown::{exit_bad_input, shutdown_signal, EXIT_BAD_INPUT};
 

@@ -127,6 +127,20 @@ pub fn forward_dds_log(logger: &Logger) {
     }
 }
 
+/// What RustDDS logs at WARN that is not a problem of the node: a datagram longer than an
+/// Ethernet frame (discovery data, large diagnostics; the kernel fragments it, loopback
+/// carries 64 KiB).
+const BENIGN: &[&str] = &["Message size = "];
+
+/// Set when the node shuts down: what the libraries log while their participant is being
+/// dropped (its tasks already gone) is the teardown, not a fault.
+static FORWARD_STOPPED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Stops forwarding (called when the node shuts down).
+pub fn stop_forwarding() {
+    FORWARD_STOPPED.store(true, std::sync::atomic::Ordering::Release);
+}
+
 /// How often the same forwarded text may repeat.
 pub const FORWARD_REPEAT: std::time::Duration = std::time::Duration::from_secs(10);
 
@@ -151,10 +165,16 @@ impl log::Log for DdsLogForwarder {
     }
 
     fn log(&self, record: &log::Record) {
-        if !self.enabled(record.metadata()) || FORWARDING.with(|f| f.get()) {
+        if !self.enabled(record.metadata())
+            || FORWARDING.with(|f| f.get())
+            || FORWARD_STOPPED.load(std::sync::atomic::Ordering::Acquire)
+        {
             return;
         }
         let text = format!("{}: {}", record.target(), record.args());
+        if BENIGN.iter().any(|b| text.contains(b)) {
+            return;
+        }
         let repeats = {
             let Ok(mut seen) = self.seen.lock() else {
                 return;

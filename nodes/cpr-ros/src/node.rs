@@ -4,7 +4,7 @@
 use crate::environment::{DdsEnvironment, EnvironmentError};
 use crate::logging::Logger;
 use crate::params_bridge::{to_cpr_value, to_ros_value};
-use crate::qos::{service_profile, TopicRole};
+use crate::qos::{service_profile, RoleProfile, TopicRole};
 use crate::qos_audit::{self, Endpoint, EndpointKind, Incompatibility};
 use cpr_msgs::{RosMessage, RosService};
 use cpr_params::{
@@ -419,6 +419,7 @@ impl RosNode {
     /// Stops the spinner and drops the node and its DDS participant, so that RustDDS
     /// announces the departure to the other participants.
     pub fn shutdown(mut self) {
+        crate::logging::stop_forwarding();
         self.audit_stop
             .store(true, std::sync::atomic::Ordering::Release);
         if let Some(handle) = self.audit.take() {

@@ -1,26 +1,17 @@
-//! Named QoS profiles, one per topic role of DESIGN.md §5.
+//! The DDS profile of each topic role (`cpr_msgs::qos`, ARCHITECTURE.md "Topics").
 
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::QosProfile;
 
-/// What a topic is for; each role has the QoS DESIGN.md §5 fixes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TopicRole {
-    /// Measurements at the control rate (/cpr/joint_states): best effort, keep last 1.
-    Sensor,
-    /// Actuator commands (/cpr/effort_command): best effort, keep last 1.
-    Command,
-    /// Setpoints and derived streams (/cpr/task_setpoint, /cpr/joint_setpoint,
-    /// /cpr/platform_position, /cpr/controller_state, /cpr/teleop/cmd_vel): best effort, keep last 10.
-    Stream,
-    /// Latched state (/cpr/status, /cpr/estop): reliable, transient local, keep last 1.
-    Latched,
-    /// Events that must arrive (/cpr/teleop/target, /diagnostics): reliable, volatile, keep last 10.
-    Event,
+pub use cpr_msgs::qos::TopicRole;
+
+/// The DDS profile of a role.
+pub trait RoleProfile {
+    fn profile(self) -> QosProfile;
 }
 
-impl TopicRole {
-    pub fn profile(self) -> QosProfile {
+impl RoleProfile for TopicRole {
+    fn profile(self) -> QosProfile {
         let best_effort = |depth| {
             QosProfile::subscription_default()
                 .reliability_best_effort()
@@ -33,11 +24,12 @@ impl TopicRole {
                 .durability(durability)
                 .history(History::KeepLast { depth })
         };
-        match self {
-            TopicRole::Sensor | TopicRole::Command => best_effort(1),
-            TopicRole::Stream => best_effort(10),
-            TopicRole::Latched => reliable(Durability::TransientLocal, 1),
-            TopicRole::Event => reliable(Durability::Volatile, 10),
+        let q = self.qos();
+        let depth = q.depth as usize;
+        match (q.reliable, q.transient_local) {
+            (false, _) => best_effort(depth),
+            (true, true) => reliable(Durability::TransientLocal, depth),
+            (true, false) => reliable(Durability::Volatile, depth),
         }
     }
 }

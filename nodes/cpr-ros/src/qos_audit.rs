@@ -129,7 +129,7 @@ pub fn incompatibilities(ours: &[Endpoint], remote: &[Endpoint]) -> Vec<Incompat
 mod tests {
     use super::*;
     use crate::estop::reader_profiles;
-    use crate::qos::TopicRole;
+    use crate::qos::{RoleProfile, TopicRole};
     use ros2_client::qos::{Durability, History};
 
     fn endpoint(guid: u8, topic: &str, kind: EndpointKind, qos: QosPolicies) -> Endpoint {

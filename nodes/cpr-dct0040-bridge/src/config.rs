@@ -1,6 +1,7 @@
 //! The bridge's parameters (declared with ranges; read once at start-up, except
 //! `torque_limit`, which can be changed at run time).
 
+use crate::session::{SessionConfig, RECOVERY_INTERVAL_S, RESYNC_AFTER_TIMEOUTS};
 use cpr_params::{ParamValue, ParameterDeclaration};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -82,6 +83,21 @@ impl BridgeConfig {
     /// Control period.
     pub fn period(&self) -> Duration {
         Duration::from_secs_f64(1.0 / self.rate_hz)
+    }
+
+    /// The settings of the per-cycle drive logic ([`DriveSession`]), with the default
+    /// recovery interval and resync threshold.
+    ///
+    /// [`DriveSession`]: crate::session::DriveSession
+    pub fn session_config(&self) -> SessionConfig {
+        SessionConfig {
+            drive_watchdog_us: self.drive_watchdog_us,
+            command_timeout_cycles: self.command_timeout_cycles,
+            rate_hz: self.rate_hz,
+            counts_per_revolution: self.counts_per_revolution,
+            recovery_interval_s: RECOVERY_INTERVAL_S,
+            resync_after_timeouts: RESYNC_AFTER_TIMEOUTS,
+        }
     }
 }
 

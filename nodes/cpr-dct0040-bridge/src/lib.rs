@@ -1,11 +1,14 @@
 //! `cpr-dct0040-bridge`: the ROS 2 node between the CPR stack and the DynaCity DCT0040
-//! motion controller on RS485 (DESIGN.md §3, §5, §7, §9).
+//! motion controller on RS485 (protocol: `nodes/dct0040-protocol/PROTOCOL.md`).
 //!
-//! - [`safety`], [`convert`], [`backoff`], [`stats`]: pure rules (command validation,
-//!   saturation, staleness; counts ↔ angle; reconnect schedule; cycle-time percentiles).
+//! - [`session`]: the per-cycle drive logic as a pure core (no I/O, no clock, no locks, no
+//!   heap): set-up after (re)connect, e-stop and disable, watchdog-trip recovery, command
+//!   saturation and staleness, late-torque counting, resync, encoder unwrapping.
+//! - [`safety`], [`backoff`], [`stats`]: pure rules of the shell and the DDS side (command
+//!   validation, staleness limit; reconnect schedule; cycle-time percentiles).
 //! - [`link`]: one request/reply exchange over a serial port through the sans-I/O codec.
-//! - [`cycle`]: the serial I/O thread (one exchange per control period, monotonic pacing,
-//!   safety, set-up, reconnect with backoff).
+//! - [`cycle`]: the serial I/O thread around the session (one exchange per control period,
+//!   monotonic pacing, reconnect with backoff, shared slots, link report).
 //! - [`pacing`]: the cycle deadlines (catch up a late cycle, restart after a stall).
 //! - [`shared`]: the latest-value slots between the I/O thread and the DDS side.
 //! - [`config`]: the parameters (names, defaults, ranges) and their validation.
@@ -14,13 +17,13 @@
 
 pub mod backoff;
 pub mod config;
-pub mod convert;
 pub mod cycle;
 pub mod link;
 pub mod log_gate;
 pub mod node;
 pub mod pacing;
 pub mod safety;
+pub mod session;
 pub mod shared;
 pub mod stats;
 

@@ -22,32 +22,9 @@ pub fn next_deadline(deadline: Instant, period: Duration, now: Instant) -> (Inst
     }
 }
 
-/// Whether the torque about to be sent is late: the controller's answer to the state read two
-/// cycles ago (`state_two_back`, the newest it can have answered in time, since the state of
-/// the previous cycle arrives only a wire time before this cycle starts) has not arrived, so an
-/// older torque goes out again. `command_received` is the arrival of the latest command;
-/// before the first command nothing is late.
-pub fn command_late(state_two_back: Option<Instant>, command_received: Option<Instant>) -> bool {
-    match (state_two_back, command_received) {
-        (Some(state), Some(command)) => command <= state,
-        _ => false,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_command_older_than_the_state_two_cycles_back_is_late() {
-        let t0 = Instant::now();
-        let ms = |n| t0 + Duration::from_millis(n);
-        assert!(!command_late(None, Some(ms(1))));
-        assert!(!command_late(Some(ms(1)), None));
-        assert!(!command_late(Some(ms(1)), Some(ms(2))));
-        assert!(command_late(Some(ms(2)), Some(ms(1))));
-        assert!(command_late(Some(ms(2)), Some(ms(2))));
-    }
 
     #[test]
     fn late_cycles_are_caught_up_and_stalls_restart_the_schedule() {

@@ -1,0 +1,708 @@
+//! The bridge's per-cycle drive logic as a pure core: which request goes out in a control
+//! cycle, what a reply does to the drive session, and the joint-state sample it yields.
+//!
+//! No I/O, no clock, no locks, no atomics, no heap: times are `f64` seconds on any
+//! monotonic base, passed in by the caller; the only dependency is the protocol codec
+//! (`nodes/dct0040-protocol/PROTOCOL.md`). The serial thread (`cycle.rs`) wraps it with the
+//! port, the pacing and the shared slots; a lock-step simulator can drive it directly.
+//!
+//! Per cycle ([`DriveSession::choose`]):
+//! - after every (re)connect, or a resync after [`SessionConfig::resync_after_timeouts`]
+//!   consecutive timeouts: `ConfigureWatchdog` → `ClearFaults` → `Enable` (if wanted); a
+//!   new reset generation (`~/enable` true) repeats `ClearFaults` → `Enable`;
+//! - e-stop or disable wanted while the drive is (or may be) enabled: `Disable` (counted
+//!   while the e-stop is active), then `ReadState`;
+//! - enable wanted, drive disabled by a recoverable cause (its command watchdog, PROTOCOL.md
+//!   §3 "ConfigureWatchdog"): `ClearFaults` then `Enable`, at most every
+//!   [`SessionConfig::recovery_interval_s`]; other latched faults wait for a new reset
+//!   generation ([`auto_recoverable`]);
+//! - drive enabled or not known yet: `SetTorques` with the fresh, saturated command, or
+//!   zero torque when it is stale, rejected or absent; its `State` reply is the joint state;
+//! - otherwise `ReadState`.
+
+use dct0040_protocol::{NackCode, Reply, Request, StatusBits, AXES};
+use std::f64::consts::TAU;
+
+/// Default minimum time between two automatic re-enable attempts, s.
+pub const RECOVERY_INTERVAL_S: f64 = 0.2;
+/// Default number of consecutive timeouts after which the drive is set up again when it
+/// answers (it may have been power-cycled, or its watchdog tripped while the line was dead).
+pub const RESYNC_AFTER_TIMEOUTS: u32 = 10;
+
+/// Status bits of faults the bridge must not clear by itself (PROTOCOL.md §4).
+pub const HARD_FAULTS: StatusBits = StatusBits(
+    StatusBits::OVER_CURRENT.bits()
+        | StatusBits::ESTOP.bits()
+        | StatusBits::OVER_TEMPERATURE.bits()
+        | StatusBits::UNDER_VOLTAGE.bits()
+        | StatusBits::OVER_VOLTAGE.bits()
+        | StatusBits::ENCODER_ERROR.bits(),
+);
+
+/// Whether a disabled drive with this status may be cleared and re-enabled without an
+/// operator: no hard-fault bit.
+pub fn auto_recoverable(status: StatusBits) -> bool {
+    !status.intersects(HARD_FAULTS)
+}
+
+/// The fixed settings of a session.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SessionConfig {
+    /// Drive command-watchdog timeout sent by `ConfigureWatchdog`, µs (100 ..= 1 000 000).
+    pub drive_watchdog_us: u32,
+    /// Commands older than this many control periods are replaced by zero torque.
+    pub command_timeout_cycles: u32,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Encoder counts per screw revolution.
+    pub counts_per_revolution: u32,
+    /// Minimum time between two automatic re-enable attempts, s.
+    pub recovery_interval_s: f64,
+    /// Consecutive timeouts after which the drive is set up again (at least 1).
+    pub resync_after_timeouts: u32,
+}
+
+impl SessionConfig {
+    /// How old a command may become before it is replaced by zero torque, s.
+    pub fn staleness_limit_s(&self) -> f64 {
+        staleness_limit_s(self.command_timeout_cycles, self.rate_hz)
+    }
+}
+
+/// The latest effort command, as the caller holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandInput {
+    /// Torques, N·m (validated: finite).
+    pub torques: [f64; AXES],
+    /// When it arrived, s on the session's time base; `None` before the first command.
+    pub received_at: Option<f64>,
+    /// The last command was refused (wrong length, NaN, ∞): zero torque.
+    pub rejected: bool,
+}
+
+impl Default for CommandInput {
+    fn default() -> Self {
+        CommandInput {
+            torques: [0.0; AXES],
+            received_at: None,
+            rejected: false,
+        }
+    }
+}
+
+/// What the session needs to know at the start of a cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleInputs {
+    /// Cycle start, s (monotonic).
+    pub now: f64,
+    /// The operator wants the drive enabled (`auto_enable`, `~/enable`).
+    pub enable_wanted: bool,
+    /// An e-stop is active or latched: forces `Disable` whatever `enable_wanted` says.
+    pub estop: bool,
+    /// Bumped by every `~/enable` true: clear faults and enable again. Starts at 0.
+    pub reset_generation: u64,
+    /// The latest effort command.
+    pub command: CommandInput,
+    /// Per-axis torque saturation, N·m.
+    pub torque_limit: f64,
+}
+
+/// The request of a cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Choice {
+    /// What to send.
+    pub request: Request,
+    /// The torques it commands, N·m (zero unless `SetTorques`).
+    pub commanded: [f64; AXES],
+    /// This cycle's command went stale after having been fresh (worth a diagnostics event).
+    pub stale_began: bool,
+}
+
+impl Choice {
+    fn without_torque(request: Request) -> Choice {
+        Choice {
+            request,
+            commanded: [0.0; AXES],
+            stale_began: false,
+        }
+    }
+}
+
+/// One joint-state sample from a `State` reply.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveSample {
+    /// When the reply arrived, s (the `now` given to [`DriveSession::reply`]).
+    pub arrived: f64,
+    /// Screw angles θ_i, rad, with the 32-bit counter wrap undone.
+    pub position: [f64; AXES],
+    /// Screw angular velocities, rad/s.
+    pub velocity: [f64; AXES],
+    /// Measured torques, N·m.
+    pub effort: [f64; AXES],
+    /// Drive status bits.
+    pub status: u16,
+    /// Torques sent in this cycle, N·m.
+    pub commanded: [f64; AXES],
+    /// Number of the cycle (1 for the first [`DriveSession::choose`]).
+    pub cycle: u64,
+}
+
+/// What a reply did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplyOutcome {
+    /// The joint-state sample, for a `State` reply.
+    pub sample: Option<DriveSample>,
+    /// Whether the drive's known enabled state changed (worth a diagnostics event).
+    pub enabled_changed: bool,
+}
+
+/// Where the set-up sequence stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetupStep {
+    ConfigureWatchdog,
+    ClearFaults,
+    Enable,
+    Running,
+}
+
+/// Counters and state of a session, for the link report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SessionCounters {
+    /// Cycles chosen.
+    pub cycles: u64,
+    /// Cycles that sent an older torque because the command answering the state two cycles
+    /// back had not arrived.
+    pub late_commands: u64,
+    /// Cycles whose torque was saturated.
+    pub saturated_cycles: u64,
+    /// Fresh → stale transitions of the command.
+    pub stale_episodes: u64,
+    /// The last `SetTorques` cycle used a stale command.
+    pub stale_now: bool,
+    pub nacks: u64,
+    /// Last Nack (command, code).
+    pub last_nack: Option<(u8, u8)>,
+    /// Cycles that sent `Disable` while the e-stop was active.
+    pub estop_reaction_cycles: u64,
+    /// Last known drive status (`None`: unknown, e.g. not answered since the (re)connect).
+    pub drive_status: Option<StatusBits>,
+    pub step: SetupStep,
+    pub consecutive_timeouts: u32,
+}
+
+impl SessionCounters {
+    /// The watchdog is configured (set-up past `ConfigureWatchdog`).
+    pub fn configured(&self) -> bool {
+        self.step != SetupStep::ConfigureWatchdog
+    }
+}
+
+/// The drive session: set-up, safety and counters of one bridge ↔ drive link.
+#[derive(Debug, Clone)]
+pub struct DriveSession {
+    config: SessionConfig,
+    step: SetupStep,
+    drive_status: Option<StatusBits>,
+    reset_generation: u64,
+    last_recovery: Option<f64>,
+    unwrap: [Unwrapper; AXES],
+    consecutive_timeouts: u32,
+    stale: StaleTracker,
+    cycles: u64,
+    /// The last two State replies: (cycle, arrival).
+    state_replies: [Option<(u64, f64)>; 2],
+    late_commands: u64,
+    saturated_cycles: u64,
+    nacks: u64,
+    last_nack: Option<(u8, u8)>,
+    estop_reaction_cycles: u64,
+}
+
+fn is_enabled(status: Option<StatusBits>) -> Option<bool> {
+    status.map(|s| s.contains(StatusBits::ENABLED))
+}
+
+impl DriveSession {
+    /// A session before the first connect (set-up pending, drive status unknown).
+    pub fn new(config: SessionConfig) -> Self {
+        DriveSession {
+            config,
+            step: SetupStep::ConfigureWatchdog,
+            drive_status: None,
+            reset_generation: 0,
+            last_recovery: None,
+            unwrap: [Unwrapper::default(); AXES],
+            consecutive_timeouts: 0,
+            stale: StaleTracker::default(),
+            cycles: 0,
+            state_replies: [None; 2],
+            late_commands: 0,
+            saturated_cycles: 0,
+            nacks: 0,
+            last_nack: None,
+            estop_reaction_cycles: 0,
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// After a (re)connect: set the drive up again; it may have been power-cycled, so the
+    /// encoder history is forgotten.
+    pub fn connected(&mut self) {
+        self.step = SetupStep::ConfigureWatchdog;
+        self.drive_status = None;
+        self.consecutive_timeouts = 0;
+        self.unwrap.iter_mut().for_each(Unwrapper::reset);
+    }
+
+    /// The link is gone: the drive status is unknown.
+    pub fn disconnected(&mut self) {
+        self.drive_status = None;
+    }
+
+    /// The request of this cycle (counts the cycle).
+    pub fn choose(&mut self, inputs: &CycleInputs) -> Choice {
+        self.cycles += 1;
+        let want = inputs.enable_wanted && !inputs.estop;
+        if inputs.reset_generation != self.reset_generation && self.step == SetupStep::Running {
+            self.reset_generation = inputs.reset_generation;
+            self.step = SetupStep::ClearFaults;
+        }
+        match self.step {
+            SetupStep::ConfigureWatchdog => {
+                return Choice::without_torque(Request::ConfigureWatchdog {
+                    timeout_us: self.config.drive_watchdog_us,
+                })
+            }
+            SetupStep::ClearFaults => return Choice::without_torque(Request::ClearFaults),
+            SetupStep::Enable if want => return Choice::without_torque(Request::Enable),
+            SetupStep::Enable => self.step = SetupStep::Running,
+            SetupStep::Running => {}
+        }
+        let enabled = is_enabled(self.drive_status);
+        if !want {
+            if enabled == Some(false) {
+                return Choice::without_torque(Request::ReadState);
+            }
+            if inputs.estop {
+                self.estop_reaction_cycles += 1;
+            }
+            return Choice::without_torque(Request::Disable);
+        }
+        if enabled == Some(false) {
+            return Choice::without_torque(self.recovery(inputs.now));
+        }
+        // Enabled (or not known yet): command every cycle, which also feeds the watchdog.
+        self.set_torques(inputs)
+    }
+
+    /// The disabled drive while enable is wanted: clear and enable if it may be, else read.
+    fn recovery(&mut self, now: f64) -> Request {
+        let status = self.drive_status.unwrap_or(StatusBits::EMPTY);
+        let due = self
+            .last_recovery
+            .is_none_or(|t| now - t >= self.config.recovery_interval_s);
+        if !(auto_recoverable(status) && due) {
+            return Request::ReadState;
+        }
+        self.last_recovery = Some(now);
+        if status.intersects(StatusBits::FAULT | StatusBits::WATCHDOG_TRIPPED) {
+            self.step = SetupStep::Enable;
+            return Request::ClearFaults;
+        }
+        Request::Enable
+    }
+
+    fn set_torques(&mut self, inputs: &CycleInputs) -> Choice {
+        let command = inputs.command;
+        let two_back = self.cycles.checked_sub(2).and_then(|cycle| {
+            self.state_replies
+                .iter()
+                .flatten()
+                .find(|(n, _)| *n == cycle)
+                .map(|(_, at)| *at)
+        });
+        if command_late(two_back, command.received_at) {
+            self.late_commands += 1;
+        }
+        let age = command.received_at.map(|t| {
+            let age = inputs.now - t;
+            if age < 0.0 {
+                0.0
+            } else {
+                age
+            }
+        });
+        let (used, clamped) = command_use(
+            command.torques,
+            command.rejected,
+            age,
+            self.config.staleness_limit_s(),
+            inputs.torque_limit,
+        );
+        let stale_began = self.stale.update(&used);
+        if clamped {
+            self.saturated_cycles += 1;
+        }
+        let torques = used.torques();
+        Choice {
+            request: Request::SetTorques {
+                torques_nm: torques.map(|t| t as f32),
+            },
+            commanded: torques,
+            stale_began,
+        }
+    }
+
+    /// The reply to `request` (this cycle's choice, with its `commanded` torques) arrived at
+    /// `now`. A `State` gives a sample; Acks and Nacks advance the set-up sequence.
+    pub fn reply(
+        &mut self,
+        now: f64,
+        request: &Request,
+        reply: Reply,
+        commanded: [f64; AXES],
+    ) -> ReplyOutcome {
+        if self.consecutive_timeouts >= self.config.resync_after_timeouts.max(1) {
+            self.step = SetupStep::ConfigureWatchdog;
+        }
+        self.consecutive_timeouts = 0;
+        let before = is_enabled(self.drive_status);
+        if let Some(status) = reply.status() {
+            self.drive_status = Some(status);
+        }
+        let mut sample = None;
+        match reply {
+            Reply::State(state) => {
+                let cpr = self.config.counts_per_revolution;
+                let mut s = DriveSample {
+                    arrived: now,
+                    position: [0.0; AXES],
+                    velocity: [0.0; AXES],
+                    effort: [0.0; AXES],
+                    status: state.status.bits(),
+                    commanded,
+                    cycle: self.cycles,
+                };
+                for (i, (axis, u)) in state.axes.iter().zip(&mut self.unwrap).enumerate() {
+                    if let (Some(p), Some(v), Some(e)) = (
+                        s.position.get_mut(i),
+                        s.velocity.get_mut(i),
+                        s.effort.get_mut(i),
+                    ) {
+                        *p = counts_to_rad(u.update(axis.position_counts), cpr);
+                        *v = f64::from(axis.velocity_rad_s);
+                        *e = f64::from(axis.torque_nm);
+                    }
+                }
+                self.state_replies = [Some((self.cycles, now)), self.state_replies[0]];
+                sample = Some(s);
+            }
+            Reply::Ack { .. } => {
+                self.step = match (self.step, request) {
+                    (SetupStep::ConfigureWatchdog, Request::ConfigureWatchdog { .. }) => {
+                        SetupStep::ClearFaults
+                    }
+                    (SetupStep::ClearFaults, Request::ClearFaults) => SetupStep::Enable,
+                    (SetupStep::Enable, Request::Enable) => SetupStep::Running,
+                    (s, _) => s,
+                };
+            }
+            Reply::Nack { command, code, .. } => {
+                self.nacks += 1;
+                self.last_nack = Some((command, code.0));
+                self.step = match (self.step, request) {
+                    // Refused clear (e-stop input, persisting fault): go on; the status and
+                    // the Nack show why, and Enable will be refused too.
+                    (SetupStep::ClearFaults, Request::ClearFaults) => SetupStep::Enable,
+                    (SetupStep::Enable, Request::Enable) => SetupStep::Running,
+                    // A watchdog timeout the drive refuses: it keeps its own; go on.
+                    (SetupStep::ConfigureWatchdog, Request::ConfigureWatchdog { .. })
+                        if code == NackCode::INVALID_ARGUMENT =>
+                    {
+                        SetupStep::ClearFaults
+                    }
+                    (s, _) => s,
+                };
+            }
+            Reply::FaultReport(_) => {}
+        }
+        ReplyOutcome {
+            sample,
+            enabled_changed: before != is_enabled(self.drive_status),
+        }
+    }
+
+    /// This cycle's request got no reply. Returns true when the timeouts reach the resync
+    /// threshold: the drive status becomes unknown (worth a diagnostics event), and the
+    /// next reply restarts the set-up.
+    pub fn timeout(&mut self) -> bool {
+        self.consecutive_timeouts = self.consecutive_timeouts.saturating_add(1);
+        let lost = self.consecutive_timeouts == self.config.resync_after_timeouts.max(1);
+        if lost {
+            self.drive_status = None;
+        }
+        lost
+    }
+
+    /// Counters and state for the link report.
+    pub fn counters(&self) -> SessionCounters {
+        SessionCounters {
+            cycles: self.cycles,
+            late_commands: self.late_commands,
+            saturated_cycles: self.saturated_cycles,
+            stale_episodes: self.stale.episodes,
+            stale_now: self.stale.is_stale(),
+            nacks: self.nacks,
+            last_nack: self.last_nack,
+            estop_reaction_cycles: self.estop_reaction_cycles,
+            drive_status: self.drive_status,
+            step: self.step,
+            consecutive_timeouts: self.consecutive_timeouts,
+        }
+    }
+}
+
+/// Clamps each torque to ±`limit` (N·m). Returns the clamped torques and whether any was
+/// clamped. A non-finite or negative limit gives zero torque.
+pub fn saturate(torques: [f64; AXES], limit: f64) -> ([f64; AXES], bool) {
+    if !(limit.is_finite() && limit >= 0.0) {
+        return ([0.0; AXES], true);
+    }
+    let mut out = [0.0; AXES];
+    let mut clamped = false;
+    for (o, t) in out.iter_mut().zip(torques) {
+        let c = if t.is_finite() {
+            t.clamp(-limit, limit)
+        } else {
+            0.0
+        };
+        clamped |= c != t;
+        *o = c;
+    }
+    (out, clamped)
+}
+
+/// How old a command may become before it is replaced by zero torque: `timeout_cycles`
+/// control periods, s (0 for a rate that is not positive and finite).
+pub fn staleness_limit_s(timeout_cycles: u32, rate_hz: f64) -> f64 {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return 0.0;
+    }
+    f64::from(timeout_cycles) / rate_hz
+}
+
+/// What the session does with the latest command in one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CommandUse {
+    /// No command has arrived since start-up: zero torque.
+    NoneYet,
+    /// Fresh and valid: apply these (already saturated) torques.
+    Apply([f64; AXES]),
+    /// Older than the limit: zero torque.
+    Stale,
+    /// The last command was rejected (bad length / not finite): zero torque.
+    Rejected,
+}
+
+impl CommandUse {
+    /// Torques to send to the drive.
+    pub fn torques(&self) -> [f64; AXES] {
+        match self {
+            CommandUse::Apply(t) => *t,
+            _ => [0.0; AXES],
+        }
+    }
+}
+
+/// Decides the use of the latest command given its age, s (`None` if none ever arrived),
+/// and whether its torques were clamped. An age above `limit_s` (or NaN) is stale.
+pub fn command_use(
+    torques: [f64; AXES],
+    rejected: bool,
+    age_s: Option<f64>,
+    limit_s: f64,
+    torque_limit: f64,
+) -> (CommandUse, bool) {
+    match age_s {
+        None => (CommandUse::NoneYet, false),
+        Some(a) if a.is_nan() || a > limit_s => (CommandUse::Stale, false),
+        Some(_) if rejected => (CommandUse::Rejected, false),
+        Some(_) => {
+            let (t, clamped) = saturate(torques, torque_limit);
+            (CommandUse::Apply(t), clamped)
+        }
+    }
+}
+
+/// Tracks fresh → stale transitions (episodes) for the diagnostics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StaleTracker {
+    stale: bool,
+    /// Number of times commands went stale after having been fresh.
+    pub episodes: u64,
+}
+
+impl StaleTracker {
+    /// Feeds the use of this cycle; returns true on a fresh → stale transition.
+    pub fn update(&mut self, used: &CommandUse) -> bool {
+        let stale = matches!(used, CommandUse::Stale);
+        let onset = stale && !self.stale;
+        if onset {
+            self.episodes += 1;
+        }
+        self.stale = stale;
+        onset
+    }
+
+    /// Whether the last cycle used a stale command.
+    pub fn is_stale(&self) -> bool {
+        self.stale
+    }
+}
+
+/// Whether the torque about to be sent is late: the controller's answer to the state read
+/// two cycles ago (`state_two_back`, its arrival; the newest state it can have answered in
+/// time, since the state of the previous cycle arrives only a wire time before this cycle
+/// starts) has not arrived, so an older torque goes out again. `command_received` is the
+/// arrival of the latest command; before the first command nothing is late.
+pub fn command_late(state_two_back: Option<f64>, command_received: Option<f64>) -> bool {
+    match (state_two_back, command_received) {
+        (Some(state), Some(command)) => command <= state,
+        _ => false,
+    }
+}
+
+/// Screw angle θ = 2π·counts / counts_per_rev (rad) of an (unwrapped) encoder count.
+pub fn counts_to_rad(counts: i64, counts_per_rev: u32) -> f64 {
+    if counts_per_rev == 0 {
+        return 0.0;
+    }
+    counts as f64 * TAU / f64::from(counts_per_rev)
+}
+
+/// Encoder count nearest to a screw angle (rad).
+pub fn rad_to_counts(angle: f64, counts_per_rev: u32) -> i64 {
+    (angle / TAU * f64::from(counts_per_rev)).round() as i64
+}
+
+/// Undoes the wrap of the drive's i32 position counter (PROTOCOL.md §3 "State"): each new
+/// raw reading is taken as the previous one plus the shortest wrapping difference.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Unwrapper {
+    last_raw: Option<i32>,
+    total: i64,
+}
+
+impl Unwrapper {
+    /// The unwrapped count of a raw reading.
+    pub fn update(&mut self, raw: i32) -> i64 {
+        match self.last_raw {
+            None => self.total = i64::from(raw),
+            Some(last) => self.total += i64::from(raw.wrapping_sub(last)),
+        }
+        self.last_raw = Some(raw);
+        self.total
+    }
+
+    /// Forgets the history (after a reconnect the drive may have been power-cycled).
+    pub fn reset(&mut self) {
+        *self = Unwrapper::default();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturation_is_per_axis() {
+        assert_eq!(saturate([0.1, -0.2, 0.3], 0.5), ([0.1, -0.2, 0.3], false));
+        assert_eq!(saturate([0.7, -0.9, 0.5], 0.5), ([0.5, -0.5, 0.5], true));
+        assert_eq!(saturate([0.7, 0.0, 0.0], 0.0), ([0.0, 0.0, 0.0], true));
+        assert_eq!(saturate([0.1, 0.0, 0.0], f64::NAN).0, [0.0; 3]);
+        assert_eq!(saturate([0.1, 0.0, 0.0], -1.0).0, [0.0; 3]);
+    }
+
+    #[test]
+    fn staleness_is_counted_in_cycles() {
+        let limit = staleness_limit_s(3, 1000.0);
+        assert_eq!(limit, 0.003);
+        let t = [0.2, 0.0, -0.9];
+        assert_eq!(
+            command_use(t, false, None, limit, 0.5).0,
+            CommandUse::NoneYet
+        );
+        assert_eq!(
+            command_use(t, false, Some(0.001), limit, 0.5),
+            (CommandUse::Apply([0.2, 0.0, -0.5]), true)
+        );
+        assert_eq!(
+            command_use(t, false, Some(0.003), limit, 0.5).0,
+            CommandUse::Apply([0.2, 0.0, -0.5])
+        );
+        assert_eq!(
+            command_use(t, false, Some(0.003_001), limit, 0.5).0,
+            CommandUse::Stale
+        );
+        assert_eq!(
+            command_use(t, false, Some(f64::NAN), limit, 0.5).0,
+            CommandUse::Stale
+        );
+        assert_eq!(
+            command_use(t, true, Some(0.001), limit, 0.5).0,
+            CommandUse::Rejected
+        );
+        assert_eq!(CommandUse::Stale.torques(), [0.0; 3]);
+        assert_eq!(CommandUse::Rejected.torques(), [0.0; 3]);
+        assert_eq!(staleness_limit_s(3, 0.0), 0.0);
+    }
+
+    #[test]
+    fn stale_episodes_recover_by_themselves() {
+        let mut tr = StaleTracker::default();
+        assert!(!tr.update(&CommandUse::NoneYet));
+        assert!(!tr.update(&CommandUse::Apply([0.0; 3])));
+        assert!(tr.update(&CommandUse::Stale));
+        assert!(!tr.update(&CommandUse::Stale));
+        assert!(tr.is_stale());
+        assert!(!tr.update(&CommandUse::Apply([0.0; 3])));
+        assert!(!tr.is_stale());
+        assert!(tr.update(&CommandUse::Stale));
+        assert_eq!(tr.episodes, 2);
+    }
+
+    #[test]
+    fn a_command_older_than_the_state_two_cycles_back_is_late() {
+        assert!(!command_late(None, Some(0.001)));
+        assert!(!command_late(Some(0.001), None));
+        assert!(!command_late(Some(0.001), Some(0.002)));
+        assert!(command_late(Some(0.002), Some(0.001)));
+        assert!(command_late(Some(0.002), Some(0.002)));
+    }
+
+    #[test]
+    fn counts_and_angles_round_trip() {
+        assert_eq!(counts_to_rad(16_384, 16_384), TAU);
+        assert!((counts_to_rad(-4096, 16_384) + TAU / 4.0).abs() < 1e-15);
+        for angle in [-3.0, -0.001, 0.0, 0.5, 12.0] {
+            let c = rad_to_counts(angle, 16_384);
+            assert!((counts_to_rad(c, 16_384) - angle).abs() <= TAU / 16_384.0 / 2.0 + 1e-12);
+        }
+        assert_eq!(counts_to_rad(5, 0), 0.0);
+    }
+
+    #[test]
+    fn the_counter_wrap_is_undone() {
+        let mut u = Unwrapper::default();
+        assert_eq!(u.update(i32::MAX - 1), i64::from(i32::MAX) - 1);
+        assert_eq!(u.update(i32::MIN), i64::from(i32::MAX) + 1);
+        assert_eq!(u.update(i32::MIN + 10), i64::from(i32::MAX) + 11);
+        assert_eq!(u.update(i32::MAX), i64::from(i32::MAX));
+        u.reset();
+        assert_eq!(u.update(-5), -5);
+    }
+}

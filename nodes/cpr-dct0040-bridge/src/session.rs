@@ -705,4 +705,545 @@ mod tests {
         u.reset();
         assert_eq!(u.update(-5), -5);
     }
+
+    // ---- The session's rules, driven with the protocol's own reply types ----
+
+    use dct0040_protocol::{AxisState, DriveState};
+
+    const CONFIG: SessionConfig = SessionConfig {
+        drive_watchdog_us: 5_000,
+        command_timeout_cycles: 3,
+        rate_hz: 1000.0,
+        counts_per_revolution: 16_384,
+        recovery_interval_s: 0.2,
+        resync_after_timeouts: 10,
+    };
+    const ON: StatusBits = StatusBits::ENABLED;
+    const OFF: StatusBits = StatusBits::EMPTY;
+    const PERIOD: f64 = 1e-3;
+    const CPR: f64 = 16_384.0;
+
+    fn at(now: f64) -> CycleInputs {
+        CycleInputs {
+            now,
+            enable_wanted: true,
+            estop: false,
+            reset_generation: 0,
+            command: CommandInput::default(),
+            torque_limit: 0.5,
+        }
+    }
+
+    fn ack(request: &Request, status: StatusBits) -> Reply {
+        Reply::Ack {
+            command: request.command(),
+            status,
+        }
+    }
+
+    fn nack(request: &Request, code: NackCode, status: StatusBits) -> Reply {
+        Reply::Nack {
+            command: request.command().as_u8(),
+            code,
+            status,
+        }
+    }
+
+    fn state(status: StatusBits, counts: [i32; 3]) -> Reply {
+        let mut axes = [AxisState::default(); AXES];
+        for (a, c) in axes.iter_mut().zip(counts) {
+            a.position_counts = c;
+        }
+        Reply::State(DriveState {
+            status,
+            timestamp_us: 0,
+            axes,
+        })
+    }
+
+    /// One cycle: choose with `inputs`, answer the request with `answer` 0.7 ms later.
+    fn cycle(
+        s: &mut DriveSession,
+        inputs: &CycleInputs,
+        answer: impl FnOnce(&Request) -> Reply,
+    ) -> (Choice, ReplyOutcome) {
+        let c = s.choose(inputs);
+        let r = answer(&c.request);
+        let o = s.reply(inputs.now + 0.7 * PERIOD, &c.request, r, c.commanded);
+        (c, o)
+    }
+
+    /// A session after a connect and an accepted set-up: the drive is enabled and the next
+    /// cycle starts at the returned time.
+    fn running() -> (DriveSession, f64) {
+        let mut s = DriveSession::new(CONFIG);
+        s.connected();
+        let mut t = 0.0;
+        for status in [OFF, OFF, ON] {
+            cycle(&mut s, &at(t), |r| ack(r, status));
+            t += PERIOD;
+        }
+        assert_eq!(s.counters().step, SetupStep::Running);
+        (s, t)
+    }
+
+    /// An enabled drive answering SetTorques with a State.
+    fn enabled_drive(r: &Request) -> Reply {
+        match r {
+            Request::SetTorques { .. } | Request::ReadState => state(ON, [0; 3]),
+            _ => ack(r, ON),
+        }
+    }
+
+    #[test]
+    fn after_a_connect_the_watchdog_is_configured_faults_cleared_and_the_drive_enabled() {
+        let mut s = DriveSession::new(CONFIG);
+        s.connected();
+        assert!(!s.counters().configured());
+        let mut sent = [Request::Heartbeat; 4];
+        for (i, slot) in sent.iter_mut().enumerate() {
+            let status = if i >= 2 { ON } else { OFF };
+            let (c, _) = cycle(&mut s, &at(i as f64 * PERIOD), |r| match r {
+                Request::SetTorques { .. } => state(status, [0; 3]),
+                _ => ack(r, status),
+            });
+            *slot = c.request;
+        }
+        assert_eq!(
+            sent,
+            [
+                Request::ConfigureWatchdog { timeout_us: 5_000 },
+                Request::ClearFaults,
+                Request::Enable,
+                // No command yet: zero torque, which feeds the drive watchdog.
+                Request::SetTorques {
+                    torques_nm: [0.0; 3]
+                },
+            ]
+        );
+        assert!(s.counters().configured());
+        assert_eq!(s.counters().cycles, 4);
+    }
+
+    #[test]
+    fn without_enable_wanted_the_set_up_stops_before_enable_and_reads_state() {
+        let mut s = DriveSession::new(CONFIG);
+        s.connected();
+        let mut sent = [Request::Heartbeat; 4];
+        for (i, slot) in sent.iter_mut().enumerate() {
+            let inputs = CycleInputs {
+                enable_wanted: false,
+                ..at(i as f64 * PERIOD)
+            };
+            let (c, _) = cycle(&mut s, &inputs, |r| match r {
+                Request::ReadState => state(OFF, [0; 3]),
+                _ => ack(r, OFF),
+            });
+            *slot = c.request;
+        }
+        assert_eq!(
+            sent,
+            [
+                Request::ConfigureWatchdog { timeout_us: 5_000 },
+                Request::ClearFaults,
+                Request::ReadState,
+                Request::ReadState,
+            ]
+        );
+        assert_eq!(s.counters().estop_reaction_cycles, 0);
+    }
+
+    #[test]
+    fn a_refused_clear_and_enable_end_the_set_up_and_are_counted() {
+        let mut s = DriveSession::new(CONFIG);
+        s.connected();
+        let estop = StatusBits::ESTOP | StatusBits::FAULT;
+        let mut sent = [Request::Heartbeat; 4];
+        for (i, slot) in sent.iter_mut().enumerate() {
+            let (c, _) = cycle(&mut s, &at(i as f64 * PERIOD), |r| match r {
+                Request::ConfigureWatchdog { .. } => ack(r, estop),
+                Request::ReadState => state(estop, [0; 3]),
+                _ => nack(r, NackCode::ESTOP_ACTIVE, estop),
+            });
+            *slot = c.request;
+        }
+        // The e-stop input is a hard fault: the session waits, reading the state.
+        assert_eq!(
+            sent,
+            [
+                Request::ConfigureWatchdog { timeout_us: 5_000 },
+                Request::ClearFaults,
+                Request::Enable,
+                Request::ReadState,
+            ]
+        );
+        let k = s.counters();
+        assert_eq!(k.nacks, 2);
+        assert_eq!(k.last_nack, Some((0x01, NackCode::ESTOP_ACTIVE.0)));
+        assert_eq!(k.step, SetupStep::Running);
+    }
+
+    #[test]
+    fn a_refused_watchdog_timeout_goes_on_but_a_busy_or_silent_drive_is_asked_again() {
+        let configure = Request::ConfigureWatchdog { timeout_us: 5_000 };
+        let mut s = DriveSession::new(CONFIG);
+        s.connected();
+        let (c, _) = cycle(&mut s, &at(0.0), |r| nack(r, NackCode::BUSY, OFF));
+        assert_eq!(c.request, configure);
+        assert_eq!(s.choose(&at(PERIOD)).request, configure);
+        assert!(!s.timeout());
+        let (c, _) = cycle(&mut s, &at(2.0 * PERIOD), |r| {
+            nack(r, NackCode::INVALID_ARGUMENT, OFF)
+        });
+        assert_eq!(c.request, configure);
+        assert_eq!(s.choose(&at(3.0 * PERIOD)).request, Request::ClearFaults);
+        assert_eq!(s.counters().nacks, 2);
+    }
+
+    #[test]
+    fn estop_sends_disable_in_the_next_cycle_until_the_drive_reports_disabled() {
+        let (mut s, t) = running();
+        cycle(&mut s, &at(t), enabled_drive);
+        let estop = CycleInputs {
+            estop: true,
+            ..at(t + PERIOD)
+        };
+        // The drive misses the first Disable: it is sent again, and counted again.
+        let c = s.choose(&estop);
+        assert_eq!(c.request, Request::Disable);
+        assert_eq!(c.commanded, [0.0; 3]);
+        s.timeout();
+        let next = CycleInputs {
+            now: t + 2.0 * PERIOD,
+            ..estop
+        };
+        let (c, o) = cycle(&mut s, &next, |r| ack(r, OFF));
+        assert_eq!(c.request, Request::Disable);
+        assert!(o.enabled_changed);
+        assert_eq!(s.counters().estop_reaction_cycles, 2);
+        // Disabled: state reads only, however long the e-stop lasts.
+        for i in 3..100 {
+            let inputs = CycleInputs {
+                now: t + i as f64 * PERIOD,
+                ..estop
+            };
+            let (c, o) = cycle(&mut s, &inputs, |_| state(OFF, [0; 3]));
+            assert_eq!(c.request, Request::ReadState);
+            assert!(o.sample.is_some());
+        }
+        assert_eq!(s.counters().estop_reaction_cycles, 2);
+    }
+
+    #[test]
+    fn disable_wanted_sends_disable_then_reads_state() {
+        let (mut s, t) = running();
+        let off = |now| CycleInputs {
+            enable_wanted: false,
+            ..at(now)
+        };
+        let (c, o) = cycle(&mut s, &off(t), |r| ack(r, OFF));
+        assert_eq!(c.request, Request::Disable);
+        assert!(o.enabled_changed);
+        let (c, o) = cycle(&mut s, &off(t + PERIOD), |_| state(OFF, [0; 3]));
+        assert_eq!(c.request, Request::ReadState);
+        assert!(!o.enabled_changed);
+        assert_eq!(s.counters().estop_reaction_cycles, 0);
+        // Wanted again: the drive is disabled without a fault, so Enable at once.
+        let (c, _) = cycle(&mut s, &at(t + 2.0 * PERIOD), |r| ack(r, ON));
+        assert_eq!(c.request, Request::Enable);
+        let (c, _) = cycle(&mut s, &at(t + 3.0 * PERIOD), enabled_drive);
+        assert!(matches!(c.request, Request::SetTorques { .. }));
+    }
+
+    #[test]
+    fn a_watchdog_trip_is_cleared_and_re_enabled_at_most_every_recovery_interval() {
+        let (mut s, t0) = running();
+        let tripped = StatusBits::WATCHDOG_TRIPPED | StatusBits::FAULT;
+        // The drive tripped (a stalled host): SetTorques is refused.
+        let (c, o) = cycle(&mut s, &at(t0), |r| nack(r, NackCode::NOT_ENABLED, tripped));
+        assert!(matches!(c.request, Request::SetTorques { .. }));
+        assert!(o.enabled_changed);
+        // A drive that refuses the clear (fault persists) and the enable.
+        let mut attempts = Vec::new();
+        let mut t = t0 + PERIOD;
+        while t < t0 + 0.5 {
+            let (c, _) = cycle(&mut s, &at(t), |r| match r {
+                Request::ReadState => state(tripped, [0; 3]),
+                Request::ClearFaults => nack(r, NackCode::FAULT_PERSISTS, tripped),
+                _ => nack(r, NackCode::FAULT_LATCHED, tripped),
+            });
+            if c.request != Request::ReadState {
+                attempts.push((c.request, t));
+            }
+            t += PERIOD;
+        }
+        // Attempts at t0+1 ms, +201 ms, +401 ms: ClearFaults then Enable each time.
+        assert_eq!(attempts.len(), 6, "{attempts:?}");
+        for pair in attempts.chunks(2) {
+            assert_eq!(pair[0].0, Request::ClearFaults);
+            assert_eq!(pair[1].0, Request::Enable);
+            assert!((pair[1].1 - pair[0].1 - PERIOD).abs() < 1e-9);
+        }
+        for w in attempts.windows(3).step_by(2) {
+            let gap = w[2].1 - w[0].1;
+            assert!(gap >= 0.2 - 1e-9 && gap < 0.2 + PERIOD + 1e-9, "gap {gap}");
+        }
+        // Now the drive accepts: the next attempt, one interval after the last, clears it,
+        // enables it and commands it again.
+        let last = attempts.last().map(|a| a.1).unwrap_or(t0);
+        let cleared_at = loop {
+            assert!(t < t0 + 1.0, "no further attempt");
+            let (c, _) = cycle(&mut s, &at(t), |r| match r {
+                Request::ReadState => state(tripped, [0; 3]),
+                _ => ack(r, OFF),
+            });
+            t += PERIOD;
+            if c.request == Request::ClearFaults {
+                break t - PERIOD;
+            }
+        };
+        let gap = cleared_at - (last - PERIOD);
+        assert!(gap >= 0.2 - 1e-9 && gap < 0.2 + PERIOD + 1e-9, "gap {gap}");
+        let (c, o) = cycle(&mut s, &at(t), |r| ack(r, ON));
+        assert_eq!(c.request, Request::Enable);
+        assert!(o.enabled_changed);
+        let (c, _) = cycle(&mut s, &at(t + PERIOD), enabled_drive);
+        assert!(matches!(c.request, Request::SetTorques { .. }));
+    }
+
+    #[test]
+    fn a_hard_fault_waits_for_a_new_reset_generation() {
+        for hard in [
+            StatusBits::OVER_CURRENT,
+            StatusBits::ESTOP,
+            StatusBits::OVER_TEMPERATURE,
+            StatusBits::UNDER_VOLTAGE,
+            StatusBits::OVER_VOLTAGE,
+            StatusBits::ENCODER_ERROR,
+        ] {
+            let (mut s, t0) = running();
+            let faulted = hard | StatusBits::FAULT;
+            cycle(&mut s, &at(t0), |r| nack(r, NackCode::NOT_ENABLED, faulted));
+            let mut t = t0 + PERIOD;
+            while t < t0 + 1.0 {
+                let (c, _) = cycle(&mut s, &at(t), |_| state(faulted, [0; 3]));
+                assert_eq!(c.request, Request::ReadState, "{hard:?}");
+                t += PERIOD;
+            }
+            // ~/enable true: clear, enable, command.
+            let reset = |now| CycleInputs {
+                reset_generation: 1,
+                ..at(now)
+            };
+            let (c, _) = cycle(&mut s, &reset(t), |r| ack(r, OFF));
+            assert_eq!(c.request, Request::ClearFaults, "{hard:?}");
+            let (c, _) = cycle(&mut s, &reset(t + PERIOD), |r| ack(r, ON));
+            assert_eq!(c.request, Request::Enable);
+            let (c, _) = cycle(&mut s, &reset(t + 2.0 * PERIOD), enabled_drive);
+            assert!(matches!(c.request, Request::SetTorques { .. }));
+        }
+    }
+
+    #[test]
+    fn a_fresh_command_is_applied_and_a_stale_one_gives_zero_torque_and_one_episode() {
+        let (mut s, t) = running();
+        let with = |now, received| CycleInputs {
+            command: CommandInput {
+                torques: [0.1, -0.2, 0.3],
+                received_at: Some(received),
+                rejected: false,
+            },
+            ..at(now)
+        };
+        let (c, _) = cycle(&mut s, &with(t, t - 0.5 * PERIOD), enabled_drive);
+        assert_eq!(
+            c.request,
+            Request::SetTorques {
+                torques_nm: [0.1, -0.2, 0.3]
+            }
+        );
+        assert_eq!(c.commanded, [0.1, -0.2, 0.3]);
+        // Exactly 3 cycles old: still used; older: zero torque, one episode.
+        let (c, _) = cycle(&mut s, &with(t + 3.0 * PERIOD, t), enabled_drive);
+        assert_eq!(c.commanded, [0.1, -0.2, 0.3]);
+        assert!(!c.stale_began);
+        let (c, _) = cycle(&mut s, &with(t + 3.1 * PERIOD, t), enabled_drive);
+        assert_eq!(
+            c.request,
+            Request::SetTorques {
+                torques_nm: [0.0; 3]
+            }
+        );
+        assert!(c.stale_began);
+        let (c, _) = cycle(&mut s, &with(t + 4.1 * PERIOD, t), enabled_drive);
+        assert!(!c.stale_began);
+        let k = s.counters();
+        assert!(k.stale_now);
+        assert_eq!(k.stale_episodes, 1);
+        // Fresh again: applied, no longer stale.
+        let now = t + 5.0 * PERIOD;
+        let (c, _) = cycle(&mut s, &with(now, now - 0.1 * PERIOD), enabled_drive);
+        assert_eq!(c.commanded, [0.1, -0.2, 0.3]);
+        assert!(!s.counters().stale_now);
+        assert_eq!(s.counters().stale_episodes, 1);
+    }
+
+    #[test]
+    fn a_rejected_command_gives_zero_torque() {
+        let (mut s, t) = running();
+        let inputs = CycleInputs {
+            command: CommandInput {
+                torques: [0.0; 3],
+                received_at: Some(t),
+                rejected: true,
+            },
+            ..at(t)
+        };
+        let (c, _) = cycle(&mut s, &inputs, enabled_drive);
+        assert_eq!(
+            c.request,
+            Request::SetTorques {
+                torques_nm: [0.0; 3]
+            }
+        );
+        let k = s.counters();
+        assert!(!k.stale_now);
+        assert_eq!(k.saturated_cycles, 0);
+    }
+
+    #[test]
+    fn torques_beyond_the_limit_are_saturated_per_axis_and_counted() {
+        let (mut s, t) = running();
+        let with = |now, limit| CycleInputs {
+            command: CommandInput {
+                torques: [0.2, -0.9, 0.7],
+                received_at: Some(now),
+                rejected: false,
+            },
+            torque_limit: limit,
+            ..at(now)
+        };
+        let (c, _) = cycle(&mut s, &with(t, 0.5), enabled_drive);
+        assert_eq!(
+            c.request,
+            Request::SetTorques {
+                torques_nm: [0.2, -0.5, 0.5]
+            }
+        );
+        assert_eq!(c.commanded, [0.2, -0.5, 0.5]);
+        assert_eq!(s.counters().saturated_cycles, 1);
+        // The limit changed at run time.
+        let (c, _) = cycle(&mut s, &with(t + PERIOD, 0.8), enabled_drive);
+        assert_eq!(c.commanded, [0.2, -0.8, 0.7]);
+        let (c, _) = cycle(&mut s, &with(t + 2.0 * PERIOD, 1.0), enabled_drive);
+        assert_eq!(c.commanded, [0.2, -0.9, 0.7]);
+        assert_eq!(s.counters().saturated_cycles, 2);
+    }
+
+    #[test]
+    fn a_late_torque_is_counted_exactly_when_the_answer_to_the_state_two_cycles_back_is_missing() {
+        // A controller that answers each State 0.25 ms after it arrives (0.7 ms after its
+        // cycle start), in time for the next cycle, except the states listed in `skipped`.
+        let (mut s, t0) = running();
+        let skipped = [10u64, 11, 12, 30];
+        let first = s.counters().cycles + 1;
+        // The latest command: (the state it answers, when it arrived).
+        let mut latest: Option<(u64, f64)> = None;
+        let mut late_cycles = Vec::new();
+        for k in 0..50u64 {
+            let now = t0 + k as f64 * PERIOD;
+            let inputs = CycleInputs {
+                command: CommandInput {
+                    torques: [0.0; 3],
+                    received_at: latest.map(|(_, at)| at),
+                    rejected: false,
+                },
+                ..at(now)
+            };
+            let before = s.counters().late_commands;
+            let (_, o) = cycle(&mut s, &inputs, enabled_drive);
+            let counted = s.counters().late_commands > before;
+            // What "late" means: the newest command answers a state older than two back.
+            let missing = k >= 2 && latest.is_some_and(|(answers, _)| answers < k - 2);
+            assert_eq!(counted, missing, "cycle {k}");
+            if counted {
+                late_cycles.push(k);
+            }
+            let sample = o.sample.expect("a State");
+            assert_eq!(sample.cycle, first + k);
+            if !skipped.contains(&k) {
+                latest = Some((k, sample.arrived + 0.25 * PERIOD));
+            }
+        }
+        // One missed answer is made up by the answer to the next state; three in a row make
+        // two torques late.
+        assert_eq!(late_cycles, [12, 13]);
+        assert_eq!(s.counters().late_commands, 2);
+    }
+
+    #[test]
+    fn ten_consecutive_timeouts_make_the_drive_unknown_and_its_next_answer_restarts_the_set_up() {
+        let (mut s, t) = running();
+        // Nine timeouts and an answer: nothing to resync.
+        for _ in 0..9 {
+            s.choose(&at(t));
+            assert!(!s.timeout());
+        }
+        assert_eq!(s.counters().drive_status, Some(ON));
+        cycle(&mut s, &at(t), enabled_drive);
+        assert!(matches!(
+            s.choose(&at(t + PERIOD)).request,
+            Request::SetTorques { .. }
+        ));
+        s.timeout();
+        for i in 1..10 {
+            assert_eq!(s.timeout(), i == 9);
+        }
+        assert_eq!(s.counters().drive_status, None);
+        // Unknown status: keep commanding (zero torque); the answer restarts the set-up.
+        let (c, o) = cycle(&mut s, &at(t + 2.0 * PERIOD), enabled_drive);
+        assert!(matches!(c.request, Request::SetTorques { .. }));
+        assert!(o.enabled_changed);
+        assert_eq!(
+            s.choose(&at(t + 3.0 * PERIOD)).request,
+            Request::ConfigureWatchdog { timeout_us: 5_000 }
+        );
+    }
+
+    #[test]
+    fn encoder_counts_are_unwrapped_across_the_32_bit_wrap_into_screw_angles() {
+        let (mut s, t) = running();
+        let raw = [i32::MAX - 100, i32::MIN + 99, i32::MIN + 4_195];
+        let mut angles = Vec::new();
+        for (i, r) in raw.iter().enumerate() {
+            let now = t + i as f64 * PERIOD;
+            let (c, o) = cycle(&mut s, &at(now), |_| state(ON, [*r, -*r, 16_384]));
+            let sample = o.sample.unwrap();
+            assert_eq!(sample.cycle, s.counters().cycles);
+            assert_eq!(sample.commanded, c.commanded);
+            assert_eq!(sample.arrived, now + 0.7 * PERIOD);
+            angles.push(sample.position);
+        }
+        // +200 counts across the wrap, then +4096 (a quarter turn).
+        let step = |a: f64, b: f64| (b - a) * CPR / TAU;
+        assert!((step(angles[0][0], angles[1][0]) - 200.0).abs() < 1e-6);
+        assert!((step(angles[1][0], angles[2][0]) - 4_096.0).abs() < 1e-6);
+        assert!((step(angles[0][1], angles[1][1]) + 200.0).abs() < 1e-6);
+        assert!((angles[0][0] - f64::from(i32::MAX - 100) * TAU / CPR).abs() < 1e-9);
+        assert_eq!(angles[2][2], TAU);
+        // After a reconnect the drive may have been power-cycled: the raw count is taken as is.
+        s.connected();
+        let mut last = None;
+        for i in 0..4 {
+            let (_, o) = cycle(&mut s, &at(t + 1.0 + i as f64 * PERIOD), |r| match r {
+                Request::SetTorques { .. } | Request::ReadState => state(ON, [i32::MIN, 0, 0]),
+                _ => ack(r, ON),
+            });
+            last = o.sample.or(last);
+        }
+        let position = last.expect("a State after the set-up").position[0];
+        assert_eq!(position, f64::from(i32::MIN) * TAU / CPR);
+        s.disconnected();
+        assert_eq!(s.counters().drive_status, None);
+    }
 }

@@ -13,9 +13,10 @@
 //! - e-stop or disable wanted while the drive is (or may be) enabled: `Disable` (counted
 //!   while the e-stop is active), then `ReadState`;
 //! - enable wanted, drive disabled by a recoverable cause (its command watchdog, PROTOCOL.md
-//!   §3 "ConfigureWatchdog"): `ClearFaults` then `Enable`, at most every
-//!   [`SessionConfig::recovery_interval_s`]; other latched faults wait for a new reset
-//!   generation ([`auto_recoverable`]);
+//!   §3 "ConfigureWatchdog", or no fault at all): `ClearFaults` then `Enable`, at most every
+//!   [`SessionConfig::recovery_interval_s`]; any other latched fault, also one whose live
+//!   status bit has gone (a released e-stop input), waits for a new reset generation
+//!   ([`auto_recoverable`]);
 //! - drive enabled or not known yet: `SetTorques` with the fresh, saturated command, or
 //!   zero torque when it is stale, rejected or absent; its `State` reply is the joint state;
 //! - otherwise `ReadState`.
@@ -40,9 +41,13 @@ pub const HARD_FAULTS: StatusBits = StatusBits(
 );
 
 /// Whether a disabled drive with this status may be cleared and re-enabled without an
-/// operator: no hard-fault bit.
+/// operator: no hard-fault bit, and any latched `FAULT` comes with `WATCHDOG_TRIPPED`.
+/// A `FAULT` alone is a latched fault whose live bit has gone (PROTOCOL.md §4: `ESTOP` is
+/// live; a released e-stop input, a power stage that cooled down): it waits for `~/enable`
+/// like the fault itself.
 pub fn auto_recoverable(status: StatusBits) -> bool {
     !status.intersects(HARD_FAULTS)
+        && (!status.contains(StatusBits::FAULT) || status.contains(StatusBits::WATCHDOG_TRIPPED))
 }
 
 /// The fixed settings of a session.
@@ -1042,6 +1047,39 @@ mod tests {
             let (c, _) = cycle(&mut s, &reset(t + 2.0 * PERIOD), enabled_drive);
             assert!(matches!(c.request, Request::SetTorques { .. }));
         }
+    }
+
+    #[test]
+    fn only_a_watchdog_trip_or_a_plain_disable_is_recovered_without_an_operator() {
+        let wd = StatusBits::WATCHDOG_TRIPPED | StatusBits::FAULT;
+        assert!(auto_recoverable(StatusBits::EMPTY));
+        assert!(auto_recoverable(wd));
+        assert!(auto_recoverable(wd | StatusBits::LIMIT_SWITCH));
+        // A latched fault whose live bit has gone: a released e-stop input.
+        assert!(!auto_recoverable(StatusBits::FAULT));
+        assert!(!auto_recoverable(StatusBits::FAULT | StatusBits::ESTOP));
+        assert!(!auto_recoverable(wd | StatusBits::OVER_CURRENT));
+        assert!(!auto_recoverable(StatusBits::ENCODER_ERROR));
+    }
+
+    #[test]
+    fn a_fault_left_by_a_released_estop_input_waits_for_a_new_reset_generation() {
+        let (mut s, t0) = running();
+        let pressed = StatusBits::ESTOP | StatusBits::FAULT;
+        cycle(&mut s, &at(t0), |r| nack(r, NackCode::NOT_ENABLED, pressed));
+        cycle(&mut s, &at(t0 + PERIOD), |_| state(pressed, [0; 3]));
+        // Released: the drive reports FAULT alone (ESTOP is a live bit).
+        let mut t = t0 + 2.0 * PERIOD;
+        while t < t0 + 1.0 {
+            let (c, _) = cycle(&mut s, &at(t), |_| state(StatusBits::FAULT, [0; 3]));
+            assert_eq!(c.request, Request::ReadState);
+            t += PERIOD;
+        }
+        let reset = CycleInputs {
+            reset_generation: 1,
+            ..at(t)
+        };
+        assert_eq!(s.choose(&reset).request, Request::ClearFaults);
     }
 
     #[test]

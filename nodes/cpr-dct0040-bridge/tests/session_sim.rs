@@ -7,7 +7,7 @@ use cpr_dct0040_bridge::session::{
     Choice, CommandInput, CycleInputs, DriveSample, DriveSession, SessionConfig,
     RECOVERY_INTERVAL_S, RESYNC_AFTER_TIMEOUTS,
 };
-use dct0040_protocol::{Reply, Request};
+use dct0040_protocol::{Reply, Request, StatusBits};
 use dct0040_sim::{Device, DriveConfig, Plant, PlantConfig};
 use nalgebra::Vector3;
 use std::f64::consts::TAU;
@@ -180,6 +180,31 @@ fn the_software_estop_disables_the_simulated_drive_in_the_next_cycle() {
     l.inputs.estop = false;
     l.inputs.reset_generation += 1;
     l.run(0.01);
+    assert!(l.device.enabled());
+}
+
+#[test]
+fn a_released_hardware_estop_input_waits_for_a_new_reset_generation() {
+    let mut l = LockStep::new(16_384);
+    l.command = Some([0.01, 0.01, 0.01]);
+    l.run(0.1);
+    l.device.set_estop(true);
+    assert!(
+        l.run(0.3).is_empty(),
+        "nothing but state reads while pressed"
+    );
+    // Released: the drive still holds its latched ESTOP fault (status FAULT alone); the
+    // session must not clear it and restart the robot by itself.
+    l.device.set_estop(false);
+    assert_eq!(l.cycle().0.request, Request::ReadState);
+    let status = l.session.counters().drive_status.unwrap();
+    assert!(status.contains(StatusBits::FAULT) && !status.contains(StatusBits::ESTOP));
+    let sent = l.run(1.0);
+    assert!(sent.is_empty(), "sent {sent:?} after the release");
+    assert!(!l.device.enabled());
+    // ~/enable true: cleared and enabled.
+    l.inputs.reset_generation += 1;
+    assert_eq!(l.run(0.01), [Request::ClearFaults, Request::Enable]);
     assert!(l.device.enabled());
 }
 

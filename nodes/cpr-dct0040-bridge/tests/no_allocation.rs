@@ -1,10 +1,14 @@
 //! The serial I/O thread does not allocate per cycle: a counting allocator tallies the
-//! allocations made on that thread while it runs against an echo-free fake drive.
+//! allocations made on that thread while it runs against an echo-free fake drive, and on
+//! the test's own thread while it drives the pure `DriveSession` through every path.
 
 use cpr_dct0040_bridge::cycle::CycleLoop;
+use cpr_dct0040_bridge::session::{CommandInput, CycleInputs, DriveSession};
 use cpr_dct0040_bridge::shared::{lock, CommandSlot, Shared};
 use cpr_dct0040_bridge::BridgeConfig;
-use dct0040_protocol::{AxisState, Decoder, DriveState, Reply, Request, StatusBits, MAX_FRAME_LEN};
+use dct0040_protocol::{
+    AxisState, Decoder, DriveState, NackCode, Reply, Request, StatusBits, MAX_FRAME_LEN,
+};
 use serialport::TTYPort;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -17,12 +21,15 @@ struct Counting;
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 thread_local! {
     static COUNTED: Cell<bool> = const { Cell::new(false) };
+    /// Allocations of this thread while `COUNTED` (the tests run on parallel threads).
+    static THREAD_ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            let _ = THREAD_ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
         }
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
@@ -160,4 +167,102 @@ fn the_control_cycle_does_not_allocate() {
         allocations * 10 < cycles,
         "{allocations} allocations in {cycles} cycles"
     );
+}
+
+/// The drive's answer in the session test: enabled and answering, except a watchdog trip
+/// every 500 cycles (refused SetTorques), a few timeouts and an e-stop episode.
+fn scripted_reply(cycle: u64, request: &Request) -> Option<Reply> {
+    let tripped = StatusBits::WATCHDOG_TRIPPED | StatusBits::FAULT;
+    let phase = cycle % 500;
+    let status = if phase < 3 {
+        tripped
+    } else {
+        StatusBits::ENABLED
+    };
+    let mut axes = [AxisState::default(); 3];
+    for (i, a) in axes.iter_mut().enumerate() {
+        // Fast enough to wrap the i32 counter several times over the run.
+        a.position_counts = (cycle as i32)
+            .wrapping_mul(3_000_000)
+            .wrapping_add(i as i32);
+    }
+    match request {
+        _ if (100..110).contains(&phase) => None,
+        Request::SetTorques { .. } if phase < 3 => Some(Reply::Nack {
+            command: request.command().as_u8(),
+            code: NackCode::NOT_ENABLED,
+            status,
+        }),
+        Request::SetTorques { .. } | Request::ReadState => Some(Reply::State(DriveState {
+            status,
+            timestamp_us: cycle as u32,
+            axes,
+        })),
+        _ => Some(Reply::Ack {
+            command: request.command(),
+            status: if matches!(request, Request::Disable) {
+                StatusBits::EMPTY
+            } else {
+                status
+            },
+        }),
+    }
+}
+
+#[test]
+fn the_drive_session_does_not_allocate() {
+    let config = BridgeConfig::default().session_config();
+    let mut session = DriveSession::new(config);
+    session.connected();
+    let mut inputs = CycleInputs {
+        now: 0.0,
+        enable_wanted: true,
+        estop: false,
+        reset_generation: 0,
+        command: CommandInput::default(),
+        torque_limit: 0.5,
+    };
+    let mut samples = 0u64;
+    COUNTED.with(|c| c.set(true));
+    let before = THREAD_ALLOCATIONS.with(|n| n.get());
+    for cycle in 0..20_000u64 {
+        inputs.now = cycle as f64 * 1e-3;
+        inputs.estop = (7_000..7_300).contains(&cycle);
+        inputs.reset_generation = u64::from(cycle >= 7_400);
+        // Commands stop now and then (stale), some are saturated or rejected.
+        if cycle % 1_000 < 900 {
+            inputs.command = CommandInput {
+                torques: [0.3, -0.7, 0.1],
+                received_at: Some(inputs.now - 0.4e-3),
+                rejected: cycle % 1_000 > 850,
+            };
+        }
+        let choice = session.choose(&inputs);
+        match scripted_reply(cycle, &choice.request) {
+            Some(reply) => {
+                let outcome = session.reply(
+                    inputs.now + 0.7e-3,
+                    &choice.request,
+                    reply,
+                    choice.commanded,
+                );
+                samples += u64::from(outcome.sample.is_some());
+            }
+            None => {
+                session.timeout();
+            }
+        }
+    }
+    let allocations = THREAD_ALLOCATIONS.with(|n| n.get()) - before;
+    COUNTED.with(|c| c.set(false));
+    let k = session.counters();
+    eprintln!(
+        "{allocations} allocations in {} session cycles: {k:?}",
+        k.cycles
+    );
+    // Every path was taken: set-up, commands, staleness, saturation, Nacks, timeouts, e-stop.
+    assert!(samples > 15_000, "{samples} samples");
+    assert!(k.stale_episodes > 0 && k.saturated_cycles > 0 && k.nacks > 0);
+    assert!(k.estop_reaction_cycles > 0);
+    assert_eq!(allocations, 0);
 }

@@ -573,7 +573,10 @@ impl StaleTracker {
 /// two cycles ago (`state_two_back`, its arrival; the newest state it can have answered in
 /// time, since the state of the previous cycle arrives only a wire time before this cycle
 /// starts) has not arrived, so an older torque goes out again. `command_received` is the
-/// arrival of the latest command; before the first command nothing is late.
+/// arrival of the latest command; before the first command nothing is late. Commands do not
+/// say which state they answer, so arrival order stands for it: exact while the controller
+/// answers within about one period (a command arriving after state n−2 can otherwise still
+/// answer state n−3).
 pub fn command_late(state_two_back: Option<f64>, command_received: Option<f64>) -> bool {
     match (state_two_back, command_received) {
         (Some(state), Some(command)) => command <= state,
@@ -991,7 +994,10 @@ mod tests {
         }
         for w in attempts.windows(3).step_by(2) {
             let gap = w[2].1 - w[0].1;
-            assert!(gap >= 0.2 - 1e-9 && gap < 0.2 + PERIOD + 1e-9, "gap {gap}");
+            assert!(
+                (0.2 - 1e-9..0.2 + PERIOD + 1e-9).contains(&gap),
+                "gap {gap}"
+            );
         }
         // Now the drive accepts: the next attempt, one interval after the last, clears it,
         // enables it and commands it again.
@@ -1008,7 +1014,10 @@ mod tests {
             }
         };
         let gap = cleared_at - (last - PERIOD);
-        assert!(gap >= 0.2 - 1e-9 && gap < 0.2 + PERIOD + 1e-9, "gap {gap}");
+        assert!(
+            (0.2 - 1e-9..0.2 + PERIOD + 1e-9).contains(&gap),
+            "gap {gap}"
+        );
         let (c, o) = cycle(&mut s, &at(t), |r| ack(r, ON));
         assert_eq!(c.request, Request::Enable);
         assert!(o.enabled_changed);

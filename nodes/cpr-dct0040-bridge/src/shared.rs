@@ -87,7 +87,7 @@ pub struct LinkReport {
     pub period: Percentiles,
     /// State replies per second, last window.
     pub state_rate_hz: f64,
-    /// Zero torque is being forced by e-stop / disable.
+    /// Cycles that sent `Disable` while the e-stop was active.
     pub estop_reaction_cycles: u64,
 }
 

@@ -216,7 +216,7 @@ fn screw_angles_follow_the_simulated_drive_across_its_32_bit_counter_wrap() {
     let mut l = LockStep::new(cpr);
     l.run(0.01);
     let wrap = 8.0 * TAU;
-    let mut last = f64::NAN;
+    let mut last = f64::NEG_INFINITY;
     for angle in [wrap - 0.2, wrap - 0.05, wrap + 0.05, wrap + 0.2] {
         l.device
             .plant_mut()
@@ -232,7 +232,7 @@ fn screw_angles_follow_the_simulated_drive_across_its_32_bit_counter_wrap() {
             "{} rad for {measured} rad",
             sample.position[0]
         );
-        assert!(!(sample.position[0] <= last), "monotonic across the wrap");
+        assert!(sample.position[0] > last, "monotonic across the wrap");
         last = sample.position[0];
     }
 }

@@ -9,6 +9,7 @@
 //! | [`trajectory`] | cpr-trajectory | CPR compressions, eq 33, phases, services, teleop |
 //! | [`ik`] | cpr-ik | task setpoint → joint setpoint (eq 1–5), FK of the measurements |
 //! | [`controller`] | cpr-controller | computed torque (eq 28–31) with the load observer |
+//! | [`bridge`] | cpr-dct0040-bridge | the drive session: set-up, e-stop, staleness, saturation |
 //! | [`supervisor`] | cpr-supervisor | liveness, force, depth, tracking → latched e-stop |
 //! | [`observer`] | (controller, supervisor) | the one load observer |
 //! | [`robot`] | (every node with a model) | the robot-model parameters |
@@ -17,6 +18,7 @@
 //! The robot's mathematics (kinematics, Jacobians, dynamics, the control law, workspace) is
 //! `cpr-model`'s; this crate is what the nodes do with it.
 
+pub mod bridge;
 pub mod controller;
 pub mod ik;
 pub mod messages;

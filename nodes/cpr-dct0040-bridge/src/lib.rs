@@ -1,9 +1,10 @@
 //! `cpr-dct0040-bridge`: the ROS 2 node between the CPR stack and the DynaCity DCT0040
 //! motion controller on RS485 (protocol: `nodes/dct0040-protocol/PROTOCOL.md`).
 //!
-//! - [`session`]: the per-cycle drive logic as a pure core (no I/O, no clock, no locks, no
-//!   heap): set-up after (re)connect, e-stop and disable, watchdog-trip recovery, command
-//!   saturation and staleness, late-torque counting, resync, encoder unwrapping.
+//! - [`session`] (`cpr_cores::bridge`): the per-cycle drive logic as a pure core (no I/O, no
+//!   clock, no locks, no heap): set-up after (re)connect, e-stop and disable, watchdog-trip
+//!   recovery, command saturation and staleness, late-torque counting, resync, encoder
+//!   unwrapping. It runs the same way in the lock-step simulation.
 //! - [`safety`], [`backoff`], [`stats`]: pure rules of the shell and the DDS side (command
 //!   validation, staleness limit; reconnect schedule; cycle-time percentiles).
 //! - [`link`]: one request/reply exchange over a serial port through the sans-I/O codec.
@@ -11,21 +12,22 @@
 //!   monotonic pacing, reconnect with backoff, shared slots, link report).
 //! - [`pacing`]: the cycle deadlines (catch up a late cycle, restart after a stall).
 //! - [`shared`]: the latest-value slots between the I/O thread and the DDS side.
-//! - [`config`]: the parameters (names, defaults, ranges) and their validation.
+//! - [`config`] (`cpr_cores::bridge::config`): the parameters (names, defaults, ranges) and
+//!   their validation.
 //! - [`log_gate`]: which diagnostic level changes reach the log.
 //! - [`node`]: the DDS side (topics, `~/enable`, /diagnostics).
 
 pub mod backoff;
-pub mod config;
 pub mod cycle;
 pub mod link;
 pub mod log_gate;
 pub mod node;
 pub mod pacing;
 pub mod safety;
-pub mod session;
 pub mod shared;
 pub mod stats;
 
+pub use cpr_cores::bridge as session;
+pub use cpr_cores::bridge::config;
 pub use config::{BridgeConfig, Parity};
 pub use shared::Shared;

@@ -1,7 +1,7 @@
 //! The bridge's parameters (declared with ranges; read once at start-up, except
 //! `torque_limit`, which can be changed at run time).
 
-use crate::session::{SessionConfig, RECOVERY_INTERVAL_S, RESYNC_AFTER_TIMEOUTS};
+use super::{SessionConfig, RECOVERY_INTERVAL_S, RESYNC_AFTER_TIMEOUTS};
 use cpr_params::{ParamValue, ParameterDeclaration};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -88,7 +88,7 @@ impl BridgeConfig {
     /// The settings of the per-cycle drive logic ([`DriveSession`]), with the default
     /// recovery interval and resync threshold.
     ///
-    /// [`DriveSession`]: crate::session::DriveSession
+    /// [`DriveSession`]: super::DriveSession
     pub fn session_config(&self) -> SessionConfig {
         SessionConfig {
             drive_watchdog_us: self.drive_watchdog_us,

@@ -21,6 +21,8 @@
 //!   zero torque when it is stale, rejected or absent; its `State` reply is the joint state;
 //! - otherwise `ReadState`.
 
+pub mod config;
+
 use dct0040_protocol::{NackCode, Reply, Request, StatusBits, AXES};
 use std::f64::consts::TAU;
 

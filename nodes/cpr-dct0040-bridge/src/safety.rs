@@ -8,35 +8,7 @@ use std::time::Duration;
 /// Number of actuated axes (screws).
 pub const AXES: usize = 3;
 
-/// Why an effort command was refused.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Rejection {
-    /// `data` did not hold exactly three torques.
-    WrongLength(usize),
-    /// A torque was NaN or infinite.
-    NonFinite { axis: usize },
-}
-
-impl std::fmt::Display for Rejection {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Rejection::WrongLength(n) => write!(f, "expected 3 torques, got {n}"),
-            Rejection::NonFinite { axis } => write!(f, "torque of axis {axis} is not finite"),
-        }
-    }
-}
-
-/// Checks an effort command (`std_msgs/Float64MultiArray.data`): exactly three finite
-/// torques in N·m.
-pub fn validate_command(data: &[f64]) -> Result<[f64; AXES], Rejection> {
-    let torques: [f64; AXES] = data
-        .try_into()
-        .map_err(|_| Rejection::WrongLength(data.len()))?;
-    match torques.iter().position(|t| !t.is_finite()) {
-        Some(axis) => Err(Rejection::NonFinite { axis }),
-        None => Ok(torques),
-    }
-}
+pub use crate::session::{validate_command, Rejection};
 
 /// How old a command may become before the bridge replaces it by zero torque:
 /// `timeout_cycles` control periods.

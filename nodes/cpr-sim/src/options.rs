@@ -1,0 +1,230 @@
+//! What a lock-step run is: the mode, how long, the parameter file, the faults, the seed, the
+//! transport delays. Bad input: one line naming it (the command exits 2).
+
+use cpr_cores::presets::{sim_mode, SimMode};
+use dct0040_sim::faults::{parse_duration, LineFaults};
+use dct0040_sim::Mismatch;
+use std::path::PathBuf;
+
+/// The parameter file `cpr-launch sim` uses too (built in).
+pub const SIM_PARAMS: &str = include_str!("../../../params/sim.yaml");
+
+/// A node whose outputs can be stopped (as kill -9 stops a process).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Node {
+    Bridge,
+    Controller,
+    Ik,
+    Trajectory,
+    Supervisor,
+}
+
+impl Node {
+    pub const ALL: [Node; 5] = [
+        Node::Bridge,
+        Node::Controller,
+        Node::Ik,
+        Node::Trajectory,
+        Node::Supervisor,
+    ];
+
+    /// `bridge`, `controller`, `ik`, `trajectory`, `supervisor`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Node::Bridge => "bridge",
+            Node::Controller => "controller",
+            Node::Ik => "ik",
+            Node::Trajectory => "trajectory",
+            Node::Supervisor => "supervisor",
+        }
+    }
+
+    /// The ROS node name.
+    pub fn node_name(self) -> &'static str {
+        match self {
+            Node::Bridge => "cpr_dct0040_bridge",
+            Node::Controller => "cpr_controller",
+            Node::Ik => "cpr_ik",
+            Node::Trajectory => "cpr_trajectory",
+            Node::Supervisor => "cpr_supervisor",
+        }
+    }
+
+    pub fn parse(label: &str) -> Option<Node> {
+        Node::ALL.into_iter().find(|n| n.label() == label)
+    }
+}
+
+/// A scripted event of the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ScriptedEvent {
+    /// An outside node publishes /cpr/estop true (reliable, transient local).
+    Estop { at: f64 },
+    /// The same outside node publishes false.
+    EstopRelease { at: f64 },
+    /// The node's outputs stop for good (it died).
+    Kill { node: Node, at: f64 },
+    /// An operator calls the supervisor's `~/reset` (and, accepted, its re-arm chain).
+    Reset { at: f64 },
+}
+
+impl ScriptedEvent {
+    pub fn at(&self) -> f64 {
+        match *self {
+            ScriptedEvent::Estop { at }
+            | ScriptedEvent::EstopRelease { at }
+            | ScriptedEvent::Kill { at, .. }
+            | ScriptedEvent::Reset { at } => at,
+        }
+    }
+}
+
+/// Faults: the serial line's (the syntax of `dct0040-sim --fault`: `drop=P`, `corrupt=P`,
+/// `rx-drop=P`, `rx-corrupt=P`, `latency=DUR`, `stall=T`, `stall-for=DUR@T`,
+/// `disconnect=DUR@T`) and the stack's: `estop@T`, `estop-release@T`, `kill=NODE@T` (NODE:
+/// bridge, controller, ik, trajectory, supervisor), `reset@T`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Faults {
+    pub line: LineFaults,
+    pub events: Vec<ScriptedEvent>,
+}
+
+impl Faults {
+    /// Adds the items of one spec (comma-separated).
+    pub fn merge(&mut self, spec: &str) -> Result<(), String> {
+        let mut line_items = Vec::new();
+        for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let at = |text: &str| parse_duration(text).map_err(|e| format!("{item}: {e}"));
+            if let Some(t) = item.strip_prefix("estop@") {
+                self.events.push(ScriptedEvent::Estop { at: at(t)? });
+            } else if let Some(t) = item.strip_prefix("estop-release@") {
+                self.events.push(ScriptedEvent::EstopRelease { at: at(t)? });
+            } else if let Some(t) = item.strip_prefix("reset@") {
+                self.events.push(ScriptedEvent::Reset { at: at(t)? });
+            } else if let Some(rest) = item.strip_prefix("kill=") {
+                let (label, t) = rest
+                    .split_once('@')
+                    .ok_or_else(|| format!("{item}: expected kill=NODE@T"))?;
+                let node = Node::parse(label).ok_or_else(|| {
+                    format!("{item}: unknown node '{label}' (bridge, controller, ik, trajectory, supervisor)")
+                })?;
+                self.events.push(ScriptedEvent::Kill { node, at: at(t)? });
+            } else {
+                line_items.push(item);
+            }
+        }
+        if !line_items.is_empty() {
+            self.line.merge(&line_items.join(","), 0.0)?;
+        }
+        self.events.sort_by(|a, b| a.at().total_cmp(&b.at()));
+        Ok(())
+    }
+}
+
+/// One run.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    pub mode: SimMode,
+    /// Simulated seconds.
+    pub duration: f64,
+    /// The bag directory; `None`: no bag.
+    pub record: Option<PathBuf>,
+    /// ROS 2 parameter YAML text and its name (default: params/sim.yaml, built in).
+    pub params: (String, String),
+    pub faults: Faults,
+    pub seed: u64,
+    /// One DDS hop (publish → take), s. The real stack's joint state → effort command loop
+    /// (two hops) measures p50 ≈ 0.2 ms on this machine (README, Performance); 0.1 ms a hop
+    /// makes the torque answering a state reach the bridge before its next cycle, as there.
+    pub hop_delay: f64,
+    /// The simulated chest: overrides the mode's (`Some(None)`: free motion).
+    pub chest_height: Option<Option<f64>>,
+    /// Plant − model differences (`dct0040-sim --mismatch` syntax).
+    pub mismatch: Mismatch,
+    /// How often the bag gets a /clock message (Hz).
+    pub clock_rate_hz: f64,
+}
+
+impl SimOptions {
+    /// A run of `mode` for `duration` simulated seconds with the built-in parameters.
+    pub fn new(mode: &str, duration: f64) -> Result<SimOptions, String> {
+        let mode = sim_mode(mode).ok_or_else(|| {
+            format!("--mode {mode}: expected one of cpr, paper-trajectory, idle")
+        })?;
+        if !(duration.is_finite() && duration > 0.0 && duration <= 24.0 * 3600.0) {
+            return Err(format!("--duration {duration}: must be > 0 and at most 86400 s"));
+        }
+        Ok(SimOptions {
+            mode,
+            duration,
+            record: None,
+            params: (SIM_PARAMS.to_string(), "params/sim.yaml (built in)".to_string()),
+            faults: Faults::default(),
+            seed: 0,
+            hop_delay: 100e-6,
+            chest_height: None,
+            mismatch: Mismatch::default(),
+            clock_rate_hz: 100.0,
+        })
+    }
+
+    /// Reads the parameter file `path`.
+    pub fn with_params_file(mut self, path: &std::path::Path) -> Result<SimOptions, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("--params {}: {e}", path.display()))?;
+        self.params = (text, path.display().to_string());
+        Ok(self)
+    }
+
+    /// Adds a fault spec.
+    pub fn with_faults(mut self, spec: &str) -> Result<SimOptions, String> {
+        self.faults
+            .merge(spec)
+            .map_err(|e| format!("--fault {spec}: {e}"))?;
+        Ok(self)
+    }
+
+    /// Adds a mismatch spec.
+    pub fn with_mismatch(mut self, spec: &str) -> Result<SimOptions, String> {
+        self.mismatch
+            .merge(spec)
+            .map_err(|e| format!("--mismatch {spec}: {e}"))?;
+        Ok(self)
+    }
+
+    /// The chest height of this run (m, cpr_base), or `None` for free motion.
+    pub fn chest(&self) -> Option<f64> {
+        self.chest_height.unwrap_or(self.mode.chest_height)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fault_specs_mix_line_and_stack_events() {
+        let o = SimOptions::new("cpr", 10.0)
+            .unwrap()
+            .with_faults("kill=controller@5s,drop=0.01,estop@7s,disconnect=500ms@3s")
+            .unwrap();
+        assert_eq!(o.faults.line.tx_drop, 0.01);
+        assert!(o.faults.line.disconnected(3.1).is_some());
+        assert_eq!(
+            o.faults.events,
+            vec![
+                ScriptedEvent::Kill {
+                    node: Node::Controller,
+                    at: 5.0
+                },
+                ScriptedEvent::Estop { at: 7.0 }
+            ]
+        );
+        for bad in ["kill=nobody@1s", "kill=ik", "estop@soon", "drop=7"] {
+            let e = SimOptions::new("cpr", 1.0).unwrap().with_faults(bad).unwrap_err();
+            assert!(e.starts_with(&format!("--fault {bad}: ")), "{e}");
+        }
+        assert!(SimOptions::new("dance", 1.0).is_err());
+        assert!(SimOptions::new("cpr", 0.0).is_err());
+    }
+}

@@ -43,16 +43,56 @@ impl TopicRole {
 
 /// Every topic of the stack (relative names resolve in `/cpr`), its type and role.
 pub const CPR_TOPICS: &[(&str, &str, TopicRole)] = &[
-    ("/cpr/joint_states", "sensor_msgs/msg/JointState", TopicRole::Sensor),
-    ("/cpr/effort_command", "std_msgs/msg/Float64MultiArray", TopicRole::Command),
-    ("/cpr/task_setpoint", "cpr_msgs/msg/TaskSetpoint", TopicRole::Stream),
-    ("/cpr/joint_setpoint", "cpr_msgs/msg/JointSetpoint", TopicRole::Stream),
-    ("/cpr/platform_position", "geometry_msgs/msg/PointStamped", TopicRole::Stream),
-    ("/cpr/controller_state", "cpr_msgs/msg/ControllerState", TopicRole::Stream),
+    (
+        "/cpr/joint_states",
+        "sensor_msgs/msg/JointState",
+        TopicRole::Sensor,
+    ),
+    (
+        "/cpr/effort_command",
+        "std_msgs/msg/Float64MultiArray",
+        TopicRole::Command,
+    ),
+    (
+        "/cpr/task_setpoint",
+        "cpr_msgs/msg/TaskSetpoint",
+        TopicRole::Stream,
+    ),
+    (
+        "/cpr/joint_setpoint",
+        "cpr_msgs/msg/JointSetpoint",
+        TopicRole::Stream,
+    ),
+    (
+        "/cpr/platform_position",
+        "geometry_msgs/msg/PointStamped",
+        TopicRole::Stream,
+    ),
+    (
+        "/cpr/controller_state",
+        "cpr_msgs/msg/ControllerState",
+        TopicRole::Stream,
+    ),
     ("/cpr/status", "cpr_msgs/msg/CprStatus", TopicRole::Latched),
     ("/cpr/estop", "std_msgs/msg/Bool", TopicRole::Latched),
-    ("/cpr/teleop/target", "geometry_msgs/msg/PointStamped", TopicRole::Event),
-    ("/cpr/teleop/cmd_vel", "geometry_msgs/msg/Twist", TopicRole::Stream),
-    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", TopicRole::Event),
-    ("/diagnostics_agg", "diagnostic_msgs/msg/DiagnosticArray", TopicRole::Event),
+    (
+        "/cpr/teleop/target",
+        "geometry_msgs/msg/PointStamped",
+        TopicRole::Event,
+    ),
+    (
+        "/cpr/teleop/cmd_vel",
+        "geometry_msgs/msg/Twist",
+        TopicRole::Stream,
+    ),
+    (
+        "/diagnostics",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        TopicRole::Event,
+    ),
+    (
+        "/diagnostics_agg",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        TopicRole::Event,
+    ),
 ];

@@ -27,7 +27,7 @@ pub mod safety;
 pub mod shared;
 pub mod stats;
 
+pub use config::{BridgeConfig, Parity};
 pub use cpr_cores::bridge as session;
 pub use cpr_cores::bridge::config;
-pub use config::{BridgeConfig, Parity};
 pub use shared::Shared;

@@ -116,7 +116,10 @@ fn main() {
                 .trajectory_mode
                 .unwrap_or_else(|| compression_mode(&params_path));
             let auto_start = if preset.auto_start { "true" } else { "false" };
-            let (kp, kd) = (format!("{:?}", preset.gains.0), format!("{:?}", preset.gains.1));
+            let (kp, kd) = (
+                format!("{:?}", preset.gains.0),
+                format!("{:?}", preset.gains.1),
+            );
             let chest_height = preset
                 .chest_height
                 .map_or_else(|| "off".to_string(), |z| format!("{z:?}"));

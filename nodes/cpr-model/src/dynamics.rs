@@ -44,6 +44,10 @@ pub struct JointSpaceDynamics {
     pub configuration: Configuration,
     /// Platform velocity ṗ = J⁻¹ k θ̇.
     pub platform_velocity: Vector3<f64>,
+    /// The velocity Jacobian J (ḋ = J ṗ, eq 5) at the configuration.
+    pub jacobian: Matrix3<f64>,
+    /// J⁻¹.
+    pub jacobian_inverse: Matrix3<f64>,
 }
 
 impl JointSpaceDynamics {
@@ -101,6 +105,8 @@ pub fn dynamics_at(
         gravity: gravity_q * r,
         configuration: *configuration,
         platform_velocity,
+        jacobian: j,
+        jacobian_inverse: j_inv,
     })
 }
 
@@ -155,8 +161,7 @@ pub fn external_force(
     dynamics: &JointSpaceDynamics,
     load_torque: &Vector3<f64>,
 ) -> Option<Vector3<f64>> {
-    let j = crate::jacobian::velocity_jacobian(model, &dynamics.configuration).ok()?;
-    Some(-(j.transpose() * load_torque) / model.torque_per_nut_force)
+    Some(-(dynamics.jacobian.transpose() * load_torque) / model.torque_per_nut_force)
 }
 
 /// The load torque of an external force on the platform: τ_ext = −r J⁻ᵀ F.
@@ -165,7 +170,5 @@ pub fn load_torque(
     dynamics: &JointSpaceDynamics,
     force: &Vector3<f64>,
 ) -> Option<Vector3<f64>> {
-    let j = crate::jacobian::velocity_jacobian(model, &dynamics.configuration).ok()?;
-    let j_inv_t = j.try_inverse()?.transpose();
-    Some(-(j_inv_t * force) * model.torque_per_nut_force)
+    Some(-(dynamics.jacobian_inverse.transpose() * force) * model.torque_per_nut_force)
 }

@@ -10,7 +10,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(name = "cpr-sim", version, about = "The CPR loop lock-step on a simulated clock")]
+#[command(
+    name = "cpr-sim",
+    version,
+    about = "The CPR loop lock-step on a simulated clock"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -83,15 +87,23 @@ fn options(
         Some("off") => Some(None),
         Some(z) => match z.parse::<f64>() {
             Ok(z) if z.is_finite() && z < 0.0 => Some(Some(z)),
-            _ => return Err(format!("--chest-height {z}: a height below the base (m, < 0) or off")),
+            _ => {
+                return Err(format!(
+                    "--chest-height {z}: a height below the base (m, < 0) or off"
+                ))
+            }
         },
     };
     if let Some(d) = hop_delay {
-        o.hop_delay = dct0040_sim::faults::parse_duration(&d).map_err(|e| format!("--hop-delay: {e}"))?;
+        o.hop_delay =
+            dct0040_sim::faults::parse_duration(&d).map_err(|e| format!("--hop-delay: {e}"))?;
     }
     if let Some(dir) = &record {
         if std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some()) {
-            return Err(format!("--record {}: the directory exists and is not empty", dir.display()));
+            return Err(format!(
+                "--record {}: the directory exists and is not empty",
+                dir.display()
+            ));
         }
     }
     o.record = record;
@@ -127,12 +139,37 @@ fn main() -> ExitCode {
                 return ExitCode::SUCCESS;
             }
             let text = e.to_string();
-            let line = text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect::<Vec<_>>().join(" ");
+            let line = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect::<Vec<_>>()
+                .join(" ");
             return bad_input(line.trim_start_matches("error: "));
         }
     };
-    let Command::Run { mode, duration, record, params, fault, seed, mismatch, chest_height, hop_delay } = cli.command;
-    let options = match options(&mode, duration, record, params, &fault, seed, &mismatch, chest_height, hop_delay) {
+    let Command::Run {
+        mode,
+        duration,
+        record,
+        params,
+        fault,
+        seed,
+        mismatch,
+        chest_height,
+        hop_delay,
+    } = cli.command;
+    let options = match options(
+        &mode,
+        duration,
+        record,
+        params,
+        &fault,
+        seed,
+        &mismatch,
+        chest_height,
+        hop_delay,
+    ) {
         Ok(o) => o,
         Err(e) => return bad_input(e),
     };
@@ -143,7 +180,10 @@ fn main() -> ExitCode {
     let started = std::time::Instant::now();
     match world.run() {
         Ok(trace) => {
-            println!("{}", summary(&trace, started.elapsed().as_secs_f64(), duration));
+            println!(
+                "{}",
+                summary(&trace, started.elapsed().as_secs_f64(), duration)
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {

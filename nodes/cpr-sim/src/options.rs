@@ -148,17 +148,21 @@ pub struct SimOptions {
 impl SimOptions {
     /// A run of `mode` for `duration` simulated seconds with the built-in parameters.
     pub fn new(mode: &str, duration: f64) -> Result<SimOptions, String> {
-        let mode = sim_mode(mode).ok_or_else(|| {
-            format!("--mode {mode}: expected one of cpr, paper-trajectory, idle")
-        })?;
+        let mode = sim_mode(mode)
+            .ok_or_else(|| format!("--mode {mode}: expected one of cpr, paper-trajectory, idle"))?;
         if !(duration.is_finite() && duration > 0.0 && duration <= 24.0 * 3600.0) {
-            return Err(format!("--duration {duration}: must be > 0 and at most 86400 s"));
+            return Err(format!(
+                "--duration {duration}: must be > 0 and at most 86400 s"
+            ));
         }
         Ok(SimOptions {
             mode,
             duration,
             record: None,
-            params: (SIM_PARAMS.to_string(), "params/sim.yaml (built in)".to_string()),
+            params: (
+                SIM_PARAMS.to_string(),
+                "params/sim.yaml (built in)".to_string(),
+            ),
             faults: Faults::default(),
             seed: 0,
             hop_delay: 100e-6,
@@ -221,7 +225,10 @@ mod tests {
             ]
         );
         for bad in ["kill=nobody@1s", "kill=ik", "estop@soon", "drop=7"] {
-            let e = SimOptions::new("cpr", 1.0).unwrap().with_faults(bad).unwrap_err();
+            let e = SimOptions::new("cpr", 1.0)
+                .unwrap()
+                .with_faults(bad)
+                .unwrap_err();
             assert!(e.starts_with(&format!("--fault {bad}: ")), "{e}");
         }
         assert!(SimOptions::new("dance", 1.0).is_err());

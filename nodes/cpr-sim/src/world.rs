@@ -85,7 +85,11 @@ enum Message {
     ControllerState(ControllerState),
     Status(CprStatus),
     /// The e-stop from a writer (0 outside, else the node's index + 1) with its sequence.
-    Estop { writer: u8, sequence: i64, asserted: bool },
+    Estop {
+        writer: u8,
+        sequence: i64,
+        asserted: bool,
+    },
     Diagnostics(DiagnosticArray),
 }
 
@@ -106,7 +110,7 @@ enum Event {
     SupervisorReport,
     Diagnostics,
     ClockTick,
-    Deliver(Node, Message),
+    Deliver(Node, std::rc::Rc<Message>),
     Scripted(ScriptedEvent),
     /// The supervisor's re-arm chain after an accepted reset.
     Rearm,
@@ -292,17 +296,16 @@ impl World {
         let mut trajectory_params: TrajectoryParams = typed(&file, "cpr_trajectory", source)?;
         trajectory_params.mode = match mode.trajectory_mode {
             Some(m) => m.to_string(),
-            None => cpr_cores::presets::compression_mode_of(Some(&trajectory_params.mode)).to_string(),
+            None => {
+                cpr_cores::presets::compression_mode_of(Some(&trajectory_params.mode)).to_string()
+            }
         };
         trajectory_params.auto_start = mode.auto_start;
         let supervisor_params: SupervisorParams = typed(&file, "cpr_supervisor", source)?;
         let bridge_values = node_values(&file, "cpr_dct0040_bridge");
         let config = bridge_config::from_lookup(|n| bridge_values.get(n).cloned())
             .map_err(|e| format!("{source}: /cpr/cpr_dct0040_bridge: {e}"))?;
-        let chest = match options.chest() {
-            Some(z) => Some(ChestModel::tsitlik(z)),
-            None => None,
-        };
+        let chest = options.chest().map(ChestModel::tsitlik);
         let plant = Plant::new(PlantConfig {
             params,
             mismatch: options.mismatch,
@@ -348,7 +351,11 @@ impl World {
             controller: ControllerCore::new(model, controller_params.clone()),
             ik: IkCore::new(model, ik_params),
             trajectory,
-            supervisor: SupervisorCore::new(model, supervisor_params.clone(), Node::Supervisor.node_name()),
+            supervisor: SupervisorCore::new(
+                model,
+                supervisor_params.clone(),
+                Node::Supervisor.node_name(),
+            ),
             votes: BTreeMap::new(),
             estop_sequence: [0; 6],
             killed: Vec::new(),
@@ -439,12 +446,18 @@ impl World {
             Message::PlatformPosition(_) => &[Node::Trajectory, Node::Supervisor],
             Message::ControllerState(_) => &[Node::Trajectory, Node::Supervisor],
             Message::Status(_) => &[Node::Supervisor],
-            Message::Estop { .. } => &[Node::Bridge, Node::Controller, Node::Trajectory, Node::Supervisor],
+            Message::Estop { .. } => &[
+                Node::Bridge,
+                Node::Controller,
+                Node::Trajectory,
+                Node::Supervisor,
+            ],
             Message::Diagnostics(_) if topic == "/diagnostics" => &[Node::Supervisor],
             Message::Diagnostics(_) => &[],
         };
+        let message = std::rc::Rc::new(message);
         for node in to {
-            self.schedule(at, Event::Deliver(*node, message.clone()));
+            self.schedule(at, Event::Deliver(*node, std::rc::Rc::clone(&message)));
         }
         Ok(())
     }
@@ -453,7 +466,10 @@ impl World {
         let Some(bag) = self.bag.as_mut() else {
             return Ok(());
         };
-        let (now, t) = (self.now + EPOCH_S * 1_000_000_000, log + EPOCH_S * 1_000_000_000);
+        let (now, t) = (
+            self.now + EPOCH_S * 1_000_000_000,
+            log + EPOCH_S * 1_000_000_000,
+        );
         match message {
             Message::JointState(m) => bag.write(topic, m, now, t),
             Message::Effort(m) => bag.write(topic, m, now, t),
@@ -489,7 +505,12 @@ impl World {
             };
             bag.write("/rosout", &log, now, now + self.hop)?;
         }
-        self.trace.logs.push(LogLine { t, node, level, text });
+        self.trace.logs.push(LogLine {
+            t,
+            node,
+            level,
+            text,
+        });
         Ok(())
     }
 
@@ -518,8 +539,14 @@ impl World {
             // An outside node (not one of ours): recorded and delivered like any writer.
             let at = self.now + self.hop;
             self.record("/cpr/estop", &message, at)?;
-            for node in [Node::Bridge, Node::Controller, Node::Trajectory, Node::Supervisor] {
-                self.schedule(at, Event::Deliver(node, message.clone()));
+            let message = std::rc::Rc::new(message);
+            for node in [
+                Node::Bridge,
+                Node::Controller,
+                Node::Trajectory,
+                Node::Supervisor,
+            ] {
+                self.schedule(at, Event::Deliver(node, std::rc::Rc::clone(&message)));
             }
             Ok(())
         } else {
@@ -550,7 +577,11 @@ impl World {
                         position: sp.sample.position,
                     });
                     let message = messages::task_setpoint(sp, stamp(ns(sp.stamp)));
-                    self.publish(Node::Trajectory, "/cpr/task_setpoint", Message::TaskSetpoint(message))?;
+                    self.publish(
+                        Node::Trajectory,
+                        "/cpr/task_setpoint",
+                        Message::TaskSetpoint(message),
+                    )?;
                 }
                 for (level, text) in step.events {
                     self.log(Node::Trajectory, level, text)?;
@@ -568,9 +599,17 @@ impl World {
                 self.schedule(self.now + self.controller_period, Event::ControllerWatchdog);
                 if self.alive(Node::Controller) {
                     if let Some(cycle) = self.controller.watchdog(now) {
-                        self.publish(Node::Controller, "/cpr/effort_command", Message::Effort(messages::effort_command(&cycle.torque)))?;
+                        self.publish(
+                            Node::Controller,
+                            "/cpr/effort_command",
+                            Message::Effort(messages::effort_command(&cycle.torque)),
+                        )?;
                         if let (true, Some(f)) = (cycle.fault_onset, cycle.fault) {
-                            self.log(Node::Controller, EventLevel::Error, format!("{f}: commanding zero torque"))?;
+                            self.log(
+                                Node::Controller,
+                                EventLevel::Error,
+                                format!("{f}: commanding zero torque"),
+                            )?;
                         }
                     }
                 }
@@ -581,7 +620,11 @@ impl World {
                     if let Some(trip) = self.supervisor.step(now) {
                         self.trace.trips.push((now, trip.reason()));
                         self.publish_estop(Node::Supervisor as u8 + 1, true)?;
-                        self.log(Node::Supervisor, EventLevel::Error, format!("e-stop tripped: {}; latched until ~/reset", trip.reason()))?;
+                        self.log(
+                            Node::Supervisor,
+                            EventLevel::Error,
+                            format!("e-stop tripped: {}; latched until ~/reset", trip.reason()),
+                        )?;
                     }
                 }
             }
@@ -591,7 +634,11 @@ impl World {
                     let report = self.supervisor.report(now);
                     self.diagnostics(Node::Supervisor, &[messages::supervisor_status(&report)])?;
                     let aggregate = messages::aggregate(&report, stamp(self.now));
-                    self.publish(Node::Supervisor, "/diagnostics_agg", Message::Diagnostics(aggregate))?;
+                    self.publish(
+                        Node::Supervisor,
+                        "/diagnostics_agg",
+                        Message::Diagnostics(aggregate),
+                    )?;
                 }
             }
             Event::Diagnostics => {
@@ -604,15 +651,25 @@ impl World {
                 self.diagnostics(Node::Bridge, &bridge)?;
             }
             Event::ClockTick => {
-                self.schedule(self.now + ns(1.0 / self.options.clock_rate_hz), Event::ClockTick);
+                self.schedule(
+                    self.now + ns(1.0 / self.options.clock_rate_hz),
+                    Event::ClockTick,
+                );
                 if let Some(bag) = self.bag.as_mut() {
                     let t = self.now + EPOCH_S * 1_000_000_000;
-                    bag.write("/clock", &Clock { clock: stamp(self.now) }, t, t)?;
+                    bag.write(
+                        "/clock",
+                        &Clock {
+                            clock: stamp(self.now),
+                        },
+                        t,
+                        t,
+                    )?;
                 }
             }
             Event::Deliver(node, message) => {
                 if self.alive(node) {
-                    self.deliver(node, message)?;
+                    self.deliver(node, &message)?;
                 }
             }
             Event::Scripted(e) => match e {
@@ -654,7 +711,7 @@ impl World {
         Ok(())
     }
 
-    fn deliver(&mut self, node: Node, message: Message) -> Result<(), String> {
+    fn deliver(&mut self, node: Node, message: &Message) -> Result<(), String> {
         let now = secs(self.now);
         match (node, message) {
             (Node::Bridge, Message::Effort(m)) => match validate_command(&m.data) {
@@ -672,72 +729,133 @@ impl World {
                         received_at: Some(now),
                         rejected: true,
                     };
-                    self.log(Node::Bridge, EventLevel::Warn, format!("effort command rejected ({why}): zero torque"))?;
+                    self.log(
+                        Node::Bridge,
+                        EventLevel::Warn,
+                        format!("effort command rejected ({why}): zero torque"),
+                    )?;
                 }
             },
-            (Node::Bridge, Message::Estop { writer, sequence, asserted }) => {
-                if self.bridge.votes.observe(writer, sequence, asserted) {
-                    let asserted = self.bridge.votes.asserted();
-                    let was = self.bridge.estop_active;
-                    self.bridge.estop_active = asserted;
-                    if asserted {
-                        self.bridge.estop_latched = true;
-                        if !was {
-                            self.log(Node::Bridge, EventLevel::Error, "e-stop: zero torque, drive disabled (latched until estop false and ~/enable true)".into())?;
-                        }
+            (
+                Node::Bridge,
+                &Message::Estop {
+                    writer,
+                    sequence,
+                    asserted,
+                },
+            ) if self.bridge.votes.observe(writer, sequence, asserted) => {
+                let asserted = self.bridge.votes.asserted();
+                let was = self.bridge.estop_active;
+                self.bridge.estop_active = asserted;
+                if asserted {
+                    self.bridge.estop_latched = true;
+                    if !was {
+                        self.log(Node::Bridge, EventLevel::Error, "e-stop: zero torque, drive disabled (latched until estop false and ~/enable true)".into())?;
                     }
                 }
             }
             (Node::Controller, Message::JointState(state)) => {
-                let m = messages::joint_measurement(&state, time_of(&state.header.stamp))?;
+                let m = messages::joint_measurement(state, time_of(&state.header.stamp))?;
                 let cycle = self.controller.measurement(now, &m);
-                self.publish(Node::Controller, "/cpr/effort_command", Message::Effort(messages::effort_command(&cycle.torque)))?;
+                self.publish(
+                    Node::Controller,
+                    "/cpr/effort_command",
+                    Message::Effort(messages::effort_command(&cycle.torque)),
+                )?;
                 let message = messages::controller_state(&cycle, state.header.stamp);
                 self.trace.controller_states.push((now, message.clone()));
-                self.publish(Node::Controller, "/cpr/controller_state", Message::ControllerState(message))?;
+                self.publish(
+                    Node::Controller,
+                    "/cpr/controller_state",
+                    Message::ControllerState(message),
+                )?;
                 if let (true, Some(f)) = (cycle.fault_onset, cycle.fault) {
-                    self.log(Node::Controller, EventLevel::Error, format!("fault: {f}; commanding zero torque"))?;
+                    self.log(
+                        Node::Controller,
+                        EventLevel::Error,
+                        format!("fault: {f}; commanding zero torque"),
+                    )?;
                 }
             }
             (Node::Controller, Message::JointSetpoint(sp)) => {
-                let accepted = messages::joint_target(&sp, time_of(&sp.header.stamp))
+                let accepted = messages::joint_target(sp, time_of(&sp.header.stamp))
                     .map(|target| self.controller.joint_setpoint(now, &target));
                 if let Some(Err(why)) = accepted {
                     self.log(Node::Controller, EventLevel::Warn, why.to_string())?;
                 }
             }
-            (Node::Controller, Message::Estop { writer, sequence, asserted }) => {
+            (
+                Node::Controller,
+                &Message::Estop {
+                    writer,
+                    sequence,
+                    asserted,
+                },
+            ) => {
                 let votes = self.votes.entry(Node::Controller).or_default();
-                if votes.observe(writer, sequence, asserted) && self.controller.estop(votes.asserted()) {
-                    self.publish(Node::Controller, "/cpr/effort_command", Message::Effort(messages::effort_command(&Vector3::zeros())))?;
-                    self.log(Node::Controller, EventLevel::Error, "e-stop: zero torque, latched until ~/reset".into())?;
+                if votes.observe(writer, sequence, asserted)
+                    && self.controller.estop(votes.asserted())
+                {
+                    self.publish(
+                        Node::Controller,
+                        "/cpr/effort_command",
+                        Message::Effort(messages::effort_command(&Vector3::zeros())),
+                    )?;
+                    self.log(
+                        Node::Controller,
+                        EventLevel::Error,
+                        "e-stop: zero torque, latched until ~/reset".into(),
+                    )?;
                 }
             }
             (Node::Ik, Message::TaskSetpoint(task)) => {
-                let outcome = self.ik.task_setpoint(&messages::task_target(&task));
+                let outcome = self.ik.task_setpoint(&messages::task_target(task));
                 if let Some(motion) = outcome.motion() {
                     let message = messages::joint_setpoint(task.header.clone(), motion);
-                    self.publish(Node::Ik, "/cpr/joint_setpoint", Message::JointSetpoint(message))?;
+                    self.publish(
+                        Node::Ik,
+                        "/cpr/joint_setpoint",
+                        Message::JointSetpoint(message),
+                    )?;
                 }
                 if let Some(why) = outcome.rejection() {
-                    self.log(Node::Ik, EventLevel::Warn, format!("rejected task setpoint: {why}; holding the last valid one"))?;
+                    self.log(
+                        Node::Ik,
+                        EventLevel::Warn,
+                        format!("rejected task setpoint: {why}; holding the last valid one"),
+                    )?;
                 }
             }
             (Node::Ik, Message::JointState(state)) => {
-                let angles = messages::screw_values(&state, &state.position, "position").ok().map(Vector3::from);
+                let angles = messages::screw_values(state, &state.position, "position")
+                    .ok()
+                    .map(Vector3::from);
                 if let Some(p) = angles.and_then(|theta| self.ik.platform_position(&theta)) {
                     let message = messages::platform_position(&p, state.header.stamp);
-                    self.publish(Node::Ik, "/cpr/platform_position", Message::PlatformPosition(message))?;
+                    self.publish(
+                        Node::Ik,
+                        "/cpr/platform_position",
+                        Message::PlatformPosition(message),
+                    )?;
                 }
             }
             (Node::Trajectory, Message::PlatformPosition(p)) => {
                 let point = Vector3::new(p.point.x, p.point.y, p.point.z);
-                self.trajectory.platform_position(time_of(&p.header.stamp), point);
+                self.trajectory
+                    .platform_position(time_of(&p.header.stamp), point);
             }
             (Node::Trajectory, Message::ControllerState(c)) => {
-                self.trajectory.controller_state(now, c.external_force.z, c.fault);
+                self.trajectory
+                    .controller_state(now, c.external_force.z, c.fault);
             }
-            (Node::Trajectory, Message::Estop { writer, sequence, asserted }) => {
+            (
+                Node::Trajectory,
+                &Message::Estop {
+                    writer,
+                    sequence,
+                    asserted,
+                },
+            ) => {
                 let votes = self.votes.entry(Node::Trajectory).or_default();
                 if votes.observe(writer, sequence, asserted) {
                     let asserted = votes.asserted();
@@ -745,23 +863,35 @@ impl World {
                 }
             }
             (Node::Supervisor, Message::JointState(state)) => {
-                if let Ok(m) = messages::joint_measurement(&state, time_of(&state.header.stamp)) {
+                if let Ok(m) = messages::joint_measurement(state, time_of(&state.header.stamp)) {
                     self.supervisor.joint_state(now, &m);
                 }
             }
             (Node::Supervisor, Message::ControllerState(c)) => {
-                self.supervisor.controller_state(now, messages::position_error(&c));
+                self.supervisor
+                    .controller_state(now, messages::position_error(c));
             }
-            (Node::Supervisor, Message::PlatformPosition(p)) => self.supervisor.platform_position(now, p.point.z),
+            (Node::Supervisor, Message::PlatformPosition(p)) => {
+                self.supervisor.platform_position(now, p.point.z)
+            }
             (Node::Supervisor, Message::Status(s)) => {
-                self.supervisor.status(now, Phase::parse(&s.phase), Mode::parse(&s.mode));
+                self.supervisor
+                    .status(now, Phase::parse(&s.phase), Mode::parse(&s.mode));
             }
             (Node::Supervisor, Message::Diagnostics(array)) => {
                 for s in &array.status {
-                    self.supervisor.diagnostic(now, &s.name, s.level, &s.message);
+                    self.supervisor
+                        .diagnostic(now, &s.name, s.level, &s.message);
                 }
             }
-            (Node::Supervisor, Message::Estop { writer, sequence, asserted }) => {
+            (
+                Node::Supervisor,
+                &Message::Estop {
+                    writer,
+                    sequence,
+                    asserted,
+                },
+            ) => {
                 let votes = self.votes.entry(Node::Supervisor).or_default();
                 if votes.observe(writer, sequence, asserted) {
                     let all = votes.asserted();
@@ -777,7 +907,11 @@ impl World {
 
     fn wire(&self, bytes: usize) -> Nanos {
         let config = &self.bridge.config;
-        ns(wire_time_s(bytes, config.baud_rate, config.parity.bits_per_byte()))
+        ns(wire_time_s(
+            bytes,
+            config.baud_rate,
+            config.parity.bits_per_byte(),
+        ))
     }
 
     /// One cycle of the bridge: the previous exchange, if unanswered, timed out; the session
@@ -807,7 +941,11 @@ impl World {
             self.bridge.connected = true;
             self.bridge.session.connected();
             self.bridge.decoder = Decoder::new();
-            self.log(Node::Bridge, EventLevel::Info, "serial link: reconnected".into())?;
+            self.log(
+                Node::Bridge,
+                EventLevel::Info,
+                "serial link: reconnected".into(),
+            )?;
         }
         let config = &self.bridge.config;
         let inputs = CycleInputs {
@@ -833,7 +971,14 @@ impl World {
         let mut next_cycle = self.now + self.bridge_period;
         let stalled = faults.stalled(now);
         let (mut dropped, mut corrupted) = (0, 0);
-        let received = mangle(&bytes, faults.rx_drop, faults.rx_corrupt, &mut self.rng, &mut dropped, &mut corrupted);
+        let received = mangle(
+            &bytes,
+            faults.rx_drop,
+            faults.rx_corrupt,
+            &mut self.rng,
+            &mut dropped,
+            &mut corrupted,
+        );
         self.device.advance_to(secs(arrives));
         let mut reply = None;
         if !stalled {
@@ -847,7 +992,14 @@ impl World {
             let out = r
                 .to_bytes(address, reply_seq)
                 .map_err(|e| format!("drive: cannot encode {r:?}: {e:?}"))?;
-            let sent = mangle(out.as_slice(), faults.tx_drop, faults.tx_corrupt, &mut self.rng, &mut dropped, &mut corrupted);
+            let sent = mangle(
+                out.as_slice(),
+                faults.tx_drop,
+                faults.tx_corrupt,
+                &mut self.rng,
+                &mut dropped,
+                &mut corrupted,
+            );
             let at = arrives + ns(20e-6 + faults.latency_s) + self.wire(out.as_slice().len());
             if at <= self.now + timeout {
                 self.schedule(
@@ -895,17 +1047,29 @@ impl World {
         }
         let outcome = self.bridge.session.reply(now, &request, reply, commanded);
         if let Some(sample) = outcome.sample {
-            let message = messages::joint_state(stamp(sampled), &sample.position, &sample.velocity, &sample.effort);
-            self.publish(Node::Bridge, "/cpr/joint_states", Message::JointState(message))?;
+            let message = messages::joint_state(
+                stamp(sampled),
+                &sample.position,
+                &sample.velocity,
+                &sample.effort,
+            );
+            self.publish(
+                Node::Bridge,
+                "/cpr/joint_states",
+                Message::JointState(message),
+            )?;
         }
         Ok(())
     }
 
     fn sample_plant(&mut self) {
+        self.device.advance_to(secs(self.now));
         let plant = self.device.plant();
         let sample = TraceSample {
             t: secs(self.now),
-            position: plant.platform_position().unwrap_or_else(|| Vector3::repeat(f64::NAN)),
+            position: plant
+                .platform_position()
+                .unwrap_or_else(|| Vector3::repeat(f64::NAN)),
             screw_angles: plant.screw_angles(),
             torque: plant.torque(),
             drive_enabled: self.device.enabled(),
@@ -920,15 +1084,30 @@ impl World {
         let c = self.bridge.session.counters();
         let now = secs(self.now);
         let link = if self.bridge.connected {
-            Status::new("serial link", Level::Ok, format!("simulated line at {} baud", self.bridge.config.baud_rate))
+            Status::new(
+                "serial link",
+                Level::Ok,
+                format!("simulated line at {} baud", self.bridge.config.baud_rate),
+            )
         } else {
             Status::new("serial link", Level::Error, "the port vanished")
         };
         let age = self.bridge.command.received_at.map(|t| now - t);
         let limit = self.bridge.session.config().staleness_limit_s();
         let commands = match age {
-            None => Status::new("effort commands", Level::Warn, "no effort command received yet: zero torque"),
-            Some(a) if a > limit => Status::new("effort commands", Level::Error, format!("effort commands stale (older than {} cycles): zero torque", self.bridge.config.command_timeout_cycles)),
+            None => Status::new(
+                "effort commands",
+                Level::Warn,
+                "no effort command received yet: zero torque",
+            ),
+            Some(a) if a > limit => Status::new(
+                "effort commands",
+                Level::Error,
+                format!(
+                    "effort commands stale (older than {} cycles): zero torque",
+                    self.bridge.config.command_timeout_cycles
+                ),
+            ),
             Some(_) => Status::new("effort commands", Level::Ok, "fresh effort commands"),
         }
         .value("late_torque_cycles", c.late_commands)
@@ -999,7 +1178,9 @@ impl World {
 
     /// The chest's model force at a depth (N), if the run has a chest.
     pub fn chest_force(&self, depth: f64) -> Option<f64> {
-        self.options.chest().map(|z| ChestModel::tsitlik(z).elastic_force(depth))
+        self.options
+            .chest()
+            .map(|z| ChestModel::tsitlik(z).elastic_force(depth))
     }
 
     /// Drive time (s) of the device.

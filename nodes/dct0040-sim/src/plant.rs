@@ -59,8 +59,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::chest::ChestModel;
-use cpr_model::dynamics::{dynamics_at_screw_state, kinetic_energy, potential_energy};
-use cpr_model::jacobian::velocity_jacobian;
+use cpr_model::dynamics::{
+    dynamics_at_screw_state, kinetic_energy, potential_energy, JointSpaceDynamics,
+};
 use cpr_model::{ModelError, RobotModel, RobotParams};
 use nalgebra::{Matrix3, Vector3};
 
@@ -273,6 +274,9 @@ struct Derivative {
     p_chest_diss: f64,
 }
 
+/// The model terms at one plant state (θ, θ̇).
+type CachedDynamics = (Vector3<f64>, Vector3<f64>, JointSpaceDynamics);
+
 /// The simulated robot behind the drive.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -288,6 +292,9 @@ pub struct Plant {
     works: Works,
     fault: Option<ModelError>,
     last: Option<Derivative>,
+    /// M, c, G, J at the state after the last step (θ, θ̇): the first RK4 stage of the next
+    /// step and the queries between steps use them instead of evaluating them again.
+    current: std::cell::Cell<Option<CachedDynamics>>,
 }
 
 fn solve_reduced(
@@ -306,6 +313,14 @@ fn solve_reduced(
             }
             m[(i, i)] = 1.0;
             b[i] = 0.0;
+        }
+    }
+    // Symmetric positive definite 3×3: the closed-form inverse is exact enough and several
+    // times cheaper than a general factorisation; a failed one falls back to Cholesky.
+    if let Some(inverse) = m.try_inverse() {
+        let x = inverse * b;
+        if x.iter().all(|c| c.is_finite()) {
+            return Ok(x);
         }
     }
     m.cholesky()
@@ -331,6 +346,7 @@ impl Plant {
             works: Works::default(),
             fault: None,
             last: None,
+            current: std::cell::Cell::new(None),
         };
         plant.update_locks();
         Ok(plant)
@@ -423,16 +439,30 @@ impl Plant {
         };
     }
 
+    /// M, c, G at (θ, θ̇), from the cache when it holds exactly that state.
+    fn dynamics(
+        &self,
+        angles: &Vector3<f64>,
+        rates: &Vector3<f64>,
+    ) -> Result<JointSpaceDynamics, ModelError> {
+        if let Some((a, r, d)) = self.current.get() {
+            if a == *angles && r == *rates {
+                return Ok(d);
+            }
+        }
+        dynamics_at_screw_state(&self.model, angles, rates)
+    }
+
     /// Platform position from FK of the plant's screw angles, m (cpr_base).
     pub fn platform_position(&self) -> Option<Vector3<f64>> {
-        cpr_model::kinematics::forward_kinematics_from_screw_angles(&self.model, &self.angles)
+        self.dynamics(&self.angles, &self.rates)
             .ok()
-            .map(|c| c.platform_position)
+            .map(|d| d.configuration.platform_position)
     }
 
     /// Platform velocity, m/s.
     pub fn platform_velocity(&self) -> Option<Vector3<f64>> {
-        dynamics_at_screw_state(&self.model, &self.angles, &self.rates)
+        self.dynamics(&self.angles, &self.rates)
             .ok()
             .map(|d| d.platform_velocity)
     }
@@ -459,7 +489,7 @@ impl Plant {
 
     /// Energy now.
     pub fn energy(&self) -> Energy {
-        match dynamics_at_screw_state(&self.model, &self.angles, &self.rates) {
+        match self.dynamics(&self.angles, &self.rates) {
             Ok(d) => {
                 let k = self.model.nut_travel_per_radian;
                 let p = d.configuration.platform_position;
@@ -496,6 +526,9 @@ impl Plant {
 
     fn friction(&self, rates: &Vector3<f64>) -> Vector3<f64> {
         let m = &self.config.mismatch;
+        if m.viscous_friction == 0.0 && m.coulomb_friction == 0.0 {
+            return Vector3::zeros();
+        }
         let ws = self.config.coulomb_velocity_scale.max(1e-9);
         rates.map(|w| m.viscous_friction * w + m.coulomb_friction * (w / ws).tanh())
     }
@@ -512,7 +545,7 @@ impl Plant {
                 rates[i] = 0.0;
             }
         }
-        let d = dynamics_at_screw_state(&self.model, angles, &rates)?;
+        let d = self.dynamics(angles, &rates)?;
         let r = self.model.torque_per_nut_force;
         let k = self.model.nut_travel_per_radian;
         let p = d.configuration.platform_position;
@@ -521,9 +554,7 @@ impl Plant {
             Some(c) if c.depth(p.z) > 0.0 => {
                 let depth = c.depth(p.z);
                 let f = c.force(depth, -v.z);
-                let j = velocity_jacobian(&self.model, &d.configuration)?;
-                let j_inv = j.try_inverse().ok_or(ModelError::Singular)?;
-                let tau = j_inv.transpose() * Vector3::new(0.0, 0.0, f) * r;
+                let tau = d.jacobian_inverse.transpose() * Vector3::new(0.0, 0.0, f) * r;
                 (f, tau, (f - c.elastic_force(depth)) * (-v.z))
             }
             _ => (0.0, Vector3::zeros(), 0.0),
@@ -728,10 +759,14 @@ impl Plant {
                 self.works.chest_dissipated += dw.chest_dissipated;
                 self.last = Some(k4);
                 self.update_end_stops();
-                if dynamics_at_screw_state(&self.model, &self.angles, &self.rates).is_err() {
-                    // Out of the model's reach: freeze rather than produce NaN.
-                    self.fault = Some(ModelError::UnreachableJoints);
-                    self.rates = Vector3::zeros();
+                match dynamics_at_screw_state(&self.model, &self.angles, &self.rates) {
+                    Ok(d) => self.current.set(Some((self.angles, self.rates, d))),
+                    Err(_) => {
+                        // Out of the model's reach: freeze rather than produce NaN.
+                        self.fault = Some(ModelError::UnreachableJoints);
+                        self.rates = Vector3::zeros();
+                        self.current.set(None);
+                    }
                 }
             }
             Err(e) => {

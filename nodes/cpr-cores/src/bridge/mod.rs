@@ -654,7 +654,6 @@ pub fn validate_command(data: &[f64]) -> Result<[f64; AXES], Rejection> {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,6 +16,21 @@ talks to our nodes with ROS 2 type and topic names.
                                                    # N bad inputs, round robin: NaN, infinite and
                                                    # out-of-range task setpoints, joint setpoints
                                                    # and teleop targets, at HZ (0: at once)
+    cyclone_peer.py params NODE [--describe NAME ...] [--get NAME ...] [--types NAME ...]
+                            [--list] [--set NAME=JSON ...]
+                                                   # rcl_interfaces DescribeParameters,
+                                                   # GetParameters, GetParameterTypes,
+                                                   # ListParameters and SetParameters of NODE
+                                                   # (/ns/name), called over
+                                                   # rq/<NODE>/<service>Request and
+                                                   # rr/<NODE>/<service>Reply
+    cyclone_peer.py rosout [--duration S] [--node LOGGER]
+                                                   # join /rosout with rcl's QoS, print what
+                                                   # arrives in S s and the QoS of its writers
+    cyclone_peer.py endpoints TOPIC [--timeout S]  # readers and writers of a DDS topic (e.g.
+                                                   # rt/cpr/joint_states) from the DCPSPublication
+                                                   # and DCPSSubscription builtin topics, with
+                                                   # type name, user data and QoS
 
 joint-interop: subscribes to rt/cpr/joint_states (sensor_msgs/JointState) and
 rt/cpr/status (cpr_msgs/CprStatus), checks them field by field, and publishes
@@ -34,15 +49,23 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "msgs" / "tests" / "fixtures"))
 
+from dataclasses import dataclass  # noqa: E402
+
+import cyclonedds.idl.annotations as annotate  # noqa: E402
+from cyclonedds.builtin import (  # noqa: E402
+    BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription)
 from cyclonedds.core import Qos, Policy  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float64, int64, sequence, uint8, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
 from make_fixtures import (  # noqa: E402
-    Bool, CprStatus, Header, JointSetpoint, JointState, Point, PointStamped, TaskSetpoint, Time, Vector3)
+    Bool, CprStatus, Header, JointSetpoint, JointState, Log, Point, PointStamped, TaskSetpoint, Time,
+    Vector3)
 
 POINT = dict(x=0.0125, y=-0.025, z=-0.11875)
 FRAME = "cpr_base"
@@ -240,6 +263,317 @@ def flood(count, rate, delay_s, mark):
     return 0
 
 
+# ---------------------------------------------------------------- rcl_interfaces (parameters)
+# The layouts of rcl_interfaces/msg/{ParameterValue,Parameter,SetParametersResult,
+# FloatingPointRange,IntegerRange,ParameterDescriptor} and srv/{DescribeParameters,
+# SetParameters} of ROS 2 Jazzy, under their DDS type names.
+
+@dataclass
+@annotate.final
+class ParameterValue(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterValue_"):
+    type: uint8
+    bool_value: bool
+    integer_value: int64
+    double_value: float64
+    string_value: str
+    byte_array_value: sequence[uint8]
+    bool_array_value: sequence[bool]
+    integer_array_value: sequence[int64]
+    double_array_value: sequence[float64]
+    string_array_value: sequence[str]
+
+
+@dataclass
+@annotate.final
+class Parameter(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str
+    value: ParameterValue
+
+
+@dataclass
+@annotate.final
+class SetParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool
+    reason: str
+
+
+@dataclass
+@annotate.final
+class FloatingPointRange(IdlStruct, typename="rcl_interfaces::msg::dds_::FloatingPointRange_"):
+    from_value: float64
+    to_value: float64
+    step: float64
+
+
+@dataclass
+@annotate.final
+class IntegerRange(IdlStruct, typename="rcl_interfaces::msg::dds_::IntegerRange_"):
+    from_value: int64
+    to_value: int64
+    step: uint64
+
+
+@dataclass
+@annotate.final
+class ParameterDescriptor(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterDescriptor_"):
+    name: str
+    type: uint8
+    description: str
+    additional_constraints: str
+    read_only: bool
+    dynamic_typing: bool
+    floating_point_range: sequence[FloatingPointRange, 1]
+    integer_range: sequence[IntegerRange, 1]
+
+
+@dataclass
+@annotate.final
+class DescribeParameters_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::DescribeParameters_Request_"):
+    names: sequence[str]
+
+
+@dataclass
+@annotate.final
+class DescribeParameters_Response(IdlStruct,
+                                  typename="rcl_interfaces::srv::dds_::DescribeParameters_Response_"):
+    descriptors: sequence[ParameterDescriptor]
+
+
+@dataclass
+@annotate.final
+class GetParameters_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Request_"):
+    names: sequence[str]
+
+
+@dataclass
+@annotate.final
+class GetParameters_Response(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Response_"):
+    values: sequence[ParameterValue]
+
+
+@dataclass
+@annotate.final
+class GetParameterTypes_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameterTypes_Request_"):
+    names: sequence[str]
+
+
+@dataclass
+@annotate.final
+class GetParameterTypes_Response(IdlStruct,
+                                 typename="rcl_interfaces::srv::dds_::GetParameterTypes_Response_"):
+    types: sequence[uint8]
+
+
+@dataclass
+@annotate.final
+class ListParameters_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Request_"):
+    prefixes: sequence[str]
+    depth: uint64
+
+
+@dataclass
+@annotate.final
+class ListParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::ListParametersResult_"):
+    names: sequence[str]
+    prefixes: sequence[str]
+
+
+@dataclass
+@annotate.final
+class ListParameters_Response(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Response_"):
+    result: ListParametersResult
+
+
+@dataclass
+@annotate.final
+class SetParameters_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    parameters: sequence[Parameter]
+
+
+@dataclass
+@annotate.final
+class SetParameters_Response(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    results: sequence[SetParametersResult]
+
+
+def parameter_value(value):
+    """A JSON value as rcl_interfaces/msg/ParameterValue (bool 1, integer 2, double 3, string 4)."""
+    fields = dict(type=0, bool_value=False, integer_value=0, double_value=0.0, string_value="",
+                  byte_array_value=[], bool_array_value=[], integer_array_value=[],
+                  double_array_value=[], string_array_value=[])
+    if isinstance(value, bool):
+        fields.update(type=1, bool_value=value)
+    elif isinstance(value, int):
+        fields.update(type=2, integer_value=value)
+    elif isinstance(value, float):
+        fields.update(type=3, double_value=value)
+    elif isinstance(value, str):
+        fields.update(type=4, string_value=value)
+    else:
+        raise ValueError(f"unsupported parameter value {value!r}")
+    return ParameterValue(**fields)
+
+
+def call_service(dp, service, request_type, response_type, request, timeout_s):
+    """One call of `service` (/ns/node/name) as ROS 2 maps services onto DDS: the request on
+    rq<service>Request, the reply on rr<service>Reply (reliable, volatile, keep last 10, rmw's
+    services profile). The request carries no header in its payload: rmw_fastrtps, Jazzy's
+    default, sends the request id as the RTPS related-sample-identity inline QoS instead, which
+    this binding cannot write; the server then takes the request's own sample identity (writer
+    GUID and sequence number), as RPC over DDS's enhanced mapping defines it. Returns the reply
+    or None on a timeout."""
+    qos = reliable(depth=10)
+    writer = DataWriter(dp, Topic(dp, f"rq{service}Request", request_type), qos=qos)
+    reader = DataReader(dp, Topic(dp, f"rr{service}Reply", response_type), qos=qos)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if (writer.get_publication_matched_status().current_count >= 1
+                and reader.get_subscription_matched_status().current_count >= 1):
+            break
+        time.sleep(0.01)
+    else:
+        return None
+    # Discovery is symmetric but not simultaneous: give the server's reader a moment.
+    time.sleep(0.2)
+    writer.write(request)
+    while time.monotonic() < deadline:
+        for reply in reader.take(N=1):
+            return reply
+        time.sleep(0.01)
+    return None
+
+
+def descriptor_json(d):
+    return {
+        "name": d.name, "type": d.type, "description": d.description,
+        "additional_constraints": d.additional_constraints, "read_only": d.read_only,
+        "dynamic_typing": d.dynamic_typing,
+        "floating_point_range": [{"from_value": r.from_value, "to_value": r.to_value, "step": r.step}
+                                 for r in d.floating_point_range],
+        "integer_range": [{"from_value": r.from_value, "to_value": r.to_value, "step": r.step}
+                          for r in d.integer_range],
+    }
+
+
+def value_json(v):
+    """A ParameterValue as {"type": id, "value": the field of that type}."""
+    field = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
+             5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
+             8: "double_array_value", 9: "string_array_value"}.get(v.type)
+    value = getattr(v, field) if field else None
+    return {"type": v.type, "value": list(value) if isinstance(value, (list, tuple)) else value}
+
+
+def params(node, describe, get, types, list_all, assignments, timeout_s):
+    dp = participant()
+    out = {"ok": True}
+
+    def ask(service, request_type, response_type, request, key, convert):
+        reply = call_service(dp, f"{node}/{service}", request_type, response_type, request, timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out[key] = convert(reply)
+
+    if describe:
+        ask("describe_parameters", DescribeParameters_Request, DescribeParameters_Response,
+            DescribeParameters_Request(names=describe), "describe",
+            lambda r: [descriptor_json(d) for d in r.descriptors])
+    if get:
+        ask("get_parameters", GetParameters_Request, GetParameters_Response,
+            GetParameters_Request(names=get), "get", lambda r: [value_json(v) for v in r.values])
+    if types:
+        ask("get_parameter_types", GetParameterTypes_Request, GetParameterTypes_Response,
+            GetParameterTypes_Request(names=types), "types", lambda r: list(r.types))
+    if list_all:
+        ask("list_parameters", ListParameters_Request, ListParameters_Response,
+            ListParameters_Request(prefixes=[], depth=0), "list",
+            lambda r: {"names": list(r.result.names), "prefixes": list(r.result.prefixes)})
+    if assignments:
+        request = SetParameters_Request(parameters=[Parameter(name=n, value=parameter_value(v))
+                                                    for n, v in assignments])
+        reply = call_service(dp, f"{node}/set_parameters", SetParameters_Request,
+                             SetParameters_Response, request, timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out["set"] = [{"successful": r.successful, "reason": r.reason} for r in reply.results]
+    print(json.dumps(out), flush=True)
+    return 0 if out["ok"] else 1
+
+
+def rosout_qos():
+    """rcl's rcl_qos_profile_rosout_default (Jazzy): reliable, transient local, keep last 1000,
+    lifespan 10 s."""
+    return Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1000),
+               Policy.Durability.TransientLocal, Policy.Lifespan(duration(seconds=10)))
+
+
+def endpoint_json(sample):
+    qos = sample.qos.asdict()
+    user_data = b""
+    try:
+        user_data = sample.qos[Policy.Userdata].data
+    except (KeyError, ValueError, AttributeError):
+        pass
+    qos.pop("Userdata", None)
+    return {"topic": sample.topic_name, "type_name": sample.type_name,
+            "participant": str(sample.participant_key), "key": str(sample.key),
+            "user_data": user_data.decode("utf-8", "replace"), "qos": qos}
+
+
+def builtin_endpoints(dp, topic, timeout_s, want_writers=1):
+    """Writers and readers of `topic` that discovery reported within `timeout_s` (waits until
+    at least `want_writers` writers are known)."""
+    pubs = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
+    subs = BuiltinDataReader(dp, BuiltinTopicDcpsSubscription)
+    writers, readers = {}, {}
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for s in pubs.take(N=100):
+            if s.topic_name == topic:
+                writers[str(s.key)] = endpoint_json(s)
+        for s in subs.take(N=100):
+            if s.topic_name == topic:
+                readers[str(s.key)] = endpoint_json(s)
+        if len(writers) >= want_writers:
+            # Readers of the same participant are announced together; one more round.
+            time.sleep(0.3)
+            for s in subs.take(N=100):
+                if s.topic_name == topic:
+                    readers[str(s.key)] = endpoint_json(s)
+            break
+        time.sleep(0.05)
+    return list(writers.values()), list(readers.values())
+
+
+def rosout(duration_s, logger_name):
+    dp = participant()
+    joined_at = time.time()
+    reader = DataReader(dp, Topic(dp, "rt/rosout", Log), qos=rosout_qos())
+    records = []
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        for m in reader.take(N=100):
+            if logger_name and m.name != logger_name:
+                continue
+            records.append({"name": m.name, "level": m.level, "msg": m.msg, "file": m.file,
+                            "function": m.function, "line": m.line,
+                            "stamp": m.stamp.sec + m.stamp.nanosec * 1e-9})
+        time.sleep(0.02)
+    writers, _ = builtin_endpoints(dp, "rt/rosout", 2.0)
+    print(json.dumps({"ok": bool(records), "joined_at": joined_at, "records": records,
+                      "writers": writers}), flush=True)
+    return 0 if records else 1
+
+
+def endpoints(topic, timeout_s):
+    dp = participant()
+    writers, readers = builtin_endpoints(dp, topic, timeout_s)
+    print(json.dumps({"ok": bool(writers), "writers": writers, "readers": readers}), flush=True)
+    return 0 if writers else 1
+
+
 def main():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command", required=True)
@@ -263,7 +597,38 @@ def main():
     f.add_argument("--rate", type=float, default=0.0)
     f.add_argument("--delay", type=float, default=1.0)
     f.add_argument("--mark")
+    p = sub.add_parser("params")
+    p.add_argument("node")
+    p.add_argument("--describe", nargs="+", default=[])
+    p.add_argument("--get", nargs="+", default=[])
+    p.add_argument("--types", nargs="+", default=[])
+    p.add_argument("--list", action="store_true")
+    p.add_argument("--set", nargs="+", default=[], metavar="NAME=JSON")
+    p.add_argument("--timeout", type=float, default=10.0)
+    r = sub.add_parser("rosout")
+    r.add_argument("--duration", type=float, default=3.0)
+    r.add_argument("--node", default="")
+    n = sub.add_parser("endpoints")
+    n.add_argument("topic")
+    n.add_argument("--timeout", type=float, default=10.0)
     args = parser.parse_args()
+    if args.command == "params":
+        assignments = []
+        for a in args.set:
+            name, sep, text = a.partition("=")
+            try:
+                value = json.loads(text)
+            except json.JSONDecodeError:
+                value = None
+            if not sep or not name or value is None:
+                parser.error(f"--set wants NAME=JSON (e.g. rate_hz=20.0), got {a!r}")
+            assignments.append((name, value))
+        return params(args.node, args.describe, args.get, args.types, args.list, assignments,
+                      args.timeout)
+    if args.command == "rosout":
+        return rosout(args.duration, args.node)
+    if args.command == "endpoints":
+        return endpoints(args.topic, args.timeout)
     if args.command == "flood":
         return flood(args.count, args.rate, args.delay, args.mark)
     if args.command == "joint-interop":

@@ -322,6 +322,7 @@ pub fn write_bag(
             type_name: ty.into(),
             definition: def,
             offered_qos_profiles: String::new(),
+            type_description_hash: cpr_msgs::type_hash::type_hash(ty).unwrap_or_default(),
         })?);
     }
     let mut seq = vec![0u32; ids.len()];

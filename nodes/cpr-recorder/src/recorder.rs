@@ -247,6 +247,7 @@ impl Recorder {
                     type_name: known.ros_name.to_string(),
                     definition: known.definition.clone(),
                     offered_qos_profiles: qos.yaml_entry(self.settings.history_depth),
+                    type_description_hash: known.type_hash.clone(),
                 };
                 self.new_topics
                     .send(NewTopic(index, info))

@@ -98,6 +98,8 @@ pub struct KnownType {
     pub dds_name: String,
     /// Full `ros2msg` definition for the MCAP schema.
     pub definition: String,
+    /// RIHS01 type hash, stored with the topic in the bag (rosbag2's `type_description_hash`).
+    pub type_hash: String,
 }
 
 fn known<M: RosMessage>() -> KnownType {
@@ -105,6 +107,7 @@ fn known<M: RosMessage>() -> KnownType {
         ros_name: M::ROS_NAME,
         dds_name: M::dds_type_name(),
         definition: M::definition(),
+        type_hash: M::type_hash(),
     }
 }
 
@@ -303,11 +306,13 @@ mod tests {
     }
 
     #[test]
-    fn design_topics_have_known_types_with_definitions() {
+    fn design_topics_have_known_types_with_definitions_and_type_hashes() {
         let types = known_types();
         for (name, ros, _) in design_topics() {
             let t = find_type(&types, ros).unwrap_or_else(|| panic!("{name}: {ros} unknown"));
             assert!(t.definition.len() > 10, "{ros}");
+            assert_eq!(t.type_hash.len(), 7 + 64, "{ros}: {}", t.type_hash);
+            assert!(t.type_hash.starts_with("RIHS01_"), "{ros}: {}", t.type_hash);
             assert_eq!(find_type(&types, &t.dds_name), Some(t));
         }
         assert_eq!(

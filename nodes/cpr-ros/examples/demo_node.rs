@@ -96,7 +96,7 @@ async fn run(node: &mut RosNode) -> Result<(), cpr_ros::StartupError> {
             Some(change) = changes.recv() => {
                 if let ("amplitude", ParamValue::Double(v)) = (change.name.as_str(), &change.value) {
                     amplitude = *v;
-                    log.info(&format!("amplitude now {amplitude}"));
+                    cpr_ros::log_info!(log, "amplitude now {amplitude}");
                 }
             }
             _ = &mut shutdown => {

@@ -11,12 +11,15 @@ pub mod diagnostics;
 pub mod environment;
 pub mod estop;
 pub mod joints;
+pub mod log_macros;
 pub mod logging;
 pub mod node;
+pub mod param_services;
 pub mod params_bridge;
 pub mod qos;
 pub mod qos_audit;
 pub mod robot;
+pub mod rosout;
 pub mod shutdown;
 pub mod time;
 

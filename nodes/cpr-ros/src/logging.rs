@@ -1,7 +1,13 @@
 //! Logging to stderr and /rosout with ROS 2 levels (`--ros-args --log-level`).
+//!
+//! Each /rosout record carries its call site as rcl's do: `file` and `line` of the call
+//! (the methods are `#[track_caller]`), and `function` when the line is logged through the
+//! macros of [`crate::log_macros`] (the path of the enclosing function, e.g.
+//! `cpr_controller::run`); the methods cannot know it and leave it empty. The writer's QoS is rcl's (see [`crate::rosout`]).
 
+use cpr_msgs::rcl_interfaces::Log;
 use cpr_params::{LogLevel, NodeIdentity};
-use ros2_client::{NodeLoggingHandle, RosoutRaw};
+use ros2_client::Publisher;
 use std::sync::Arc;
 
 /// Severity of a log line, as rcl_interfaces/msg/Log numbers it.
@@ -24,17 +30,6 @@ impl Severity {
             Severity::Fatal => "FATAL",
         }
     }
-
-    fn ros(self) -> ros2_client::log::LogLevel {
-        use ros2_client::log::LogLevel as L;
-        match self {
-            Severity::Debug => L::Debug,
-            Severity::Info => L::Info,
-            Severity::Warn => L::Warn,
-            Severity::Error => L::Error,
-            Severity::Fatal => L::Fatal,
-        }
-    }
 }
 
 /// Threshold for a `--log-level` value (`unset` means info, as rcl).
@@ -51,14 +46,16 @@ pub fn threshold(level: Option<LogLevel>) -> Severity {
 /// Writes each line to stderr (`[LEVEL] [node]: text`) and to /rosout.
 #[derive(Clone)]
 pub struct Logger {
-    rosout: Arc<NodeLoggingHandle>,
+    rosout: Option<Arc<Publisher<Log>>>,
     name: String,
     threshold: Severity,
 }
 
 impl Logger {
+    /// A logger named after the node (`cpr.cpr_controller`, as rcl names it) writing to
+    /// `rosout` (stderr only with `None`), for lines at `level` and above.
     pub fn new(
-        rosout: NodeLoggingHandle,
+        rosout: Option<Publisher<Log>>,
         identity: &NodeIdentity,
         level: Option<LogLevel>,
     ) -> Self {
@@ -72,39 +69,74 @@ impl Logger {
             )
         };
         Logger {
-            rosout: Arc::new(rosout),
+            rosout: rosout.map(Arc::new),
             name,
             threshold: threshold(level),
         }
     }
 
+    /// Logs `text` with the caller's file and line.
+    #[track_caller]
     pub fn log(&self, severity: Severity, text: &str) {
+        let at = std::panic::Location::caller();
+        self.log_at(severity, text, at.file(), "", at.line());
+    }
+
+    /// Logs `text` with an explicit call site (`function` may be empty).
+    pub fn log_at(&self, severity: Severity, text: &str, file: &str, function: &str, line: u32) {
         if severity < self.threshold {
             return;
         }
         eprintln!("[{}] [{}]: {}", severity.label(), self.name, text);
-        self.rosout.rosout_raw(
-            ros2_client::builtin_interfaces::Time::now(),
-            severity.ros(),
-            &self.name,
-            text,
-            file!(),
-            "",
-            line!(),
-        );
+        if let Some(rosout) = &self.rosout {
+            let _ = rosout.publish(log_record(
+                crate::time::now(),
+                severity,
+                &self.name,
+                text,
+                file,
+                function,
+                line,
+            ));
+        }
     }
 
+    #[track_caller]
     pub fn debug(&self, text: &str) {
         self.log(Severity::Debug, text)
     }
+    #[track_caller]
     pub fn info(&self, text: &str) {
         self.log(Severity::Info, text)
     }
+    #[track_caller]
     pub fn warn(&self, text: &str) {
         self.log(Severity::Warn, text)
     }
+    #[track_caller]
     pub fn error(&self, text: &str) {
         self.log(Severity::Error, text)
+    }
+}
+
+/// The `rcl_interfaces/msg/Log` record of one line.
+pub fn log_record(
+    stamp: cpr_msgs::builtin_interfaces::Time,
+    severity: Severity,
+    name: &str,
+    text: &str,
+    file: &str,
+    function: &str,
+    line: u32,
+) -> Log {
+    Log {
+        stamp,
+        level: severity as u8,
+        name: name.to_string(),
+        msg: text.to_string(),
+        file: file.to_string(),
+        function: function.to_string(),
+        line,
     }
 }
 
@@ -181,10 +213,17 @@ impl log::Log for DdsLogForwarder {
             text
         };
         FORWARDING.with(|f| f.set(true));
-        match record.level() {
-            log::Level::Error => logger.error(&text),
-            _ => logger.warn(&text),
-        }
+        let severity = match record.level() {
+            log::Level::Error => Severity::Error,
+            _ => Severity::Warn,
+        };
+        logger.log_at(
+            severity,
+            &text,
+            record.file().unwrap_or_default(),
+            record.module_path().unwrap_or_default(),
+            record.line().unwrap_or_default(),
+        );
         FORWARDING.with(|f| f.set(false));
     }
 

@@ -3,7 +3,6 @@
 
 use crate::environment::{DdsEnvironment, EnvironmentError};
 use crate::logging::Logger;
-use crate::params_bridge::{to_cpr_value, to_ros_value};
 use crate::qos::{service_profile, TopicRole};
 use crate::qos_audit::{self, Endpoint, EndpointKind, Incompatibility};
 use cpr_msgs::{RosMessage, RosService};
@@ -136,69 +135,50 @@ impl RosNode {
         let context = Context::from_domain_participant(participant)
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
 
-        let store = Arc::new(Mutex::new(configured.store));
-        let (change_tx, change_rx) = mpsc::unbounded_channel();
-        let mut options = NodeOptions::new()
-            .enable_rosout(true)
-            .start_parameter_services(true);
-        {
-            let locked = store
-                .lock()
-                .map_err(|_| StartupError::Dds("parameter store poisoned".into()))?;
-            for (name, value) in locked.values() {
-                options = options.declare_parameter(&name, to_ros_value(&value));
-            }
+        let mut store = configured.store;
+        if !store.is_declared("use_sim_time") {
+            store
+                .declare(crate::param_services::use_sim_time_declaration())
+                .map_err(|e| StartupError::Dds(e.to_string()))?;
         }
-        let validator_store = Arc::clone(&store);
-        options = options.parameter_validator(Box::new(move |name, value| {
-            let value = to_cpr_value(value)
-                .ok_or_else(|| format!("parameter '{name}': unsupported value type"))?;
-            let store = validator_store
-                .lock()
-                .map_err(|_| "parameter store poisoned".to_string())?;
-            if store.get(name) == Some(&value) {
-                // ros2-client runs the validator on the declared values at start-up too.
-                return Ok(());
-            }
-            let mut trial = store.clone();
-            trial.set(name, value).map_err(|e| e.reason)
-        }));
-        let action_store = Arc::clone(&store);
-        options = options.parameter_set_action(Box::new(move |name, value| {
-            let value = to_cpr_value(value)
-                .ok_or_else(|| format!("parameter '{name}': unsupported value type"))?;
-            let mut store = action_store
-                .lock()
-                .map_err(|_| "parameter store poisoned".to_string())?;
-            if store.get(name) == Some(&value) {
-                return Ok(());
-            }
-            store.set(name, value.clone()).map_err(|e| e.reason)?;
-            drop(store);
-            // The receiver may be gone (a node that ignores changes); the value is stored anyway.
-            let _ = change_tx.send(ParameterChange {
-                name: name.to_string(),
-                value,
-            });
-            Ok(())
-        }));
+        let store = Arc::new(Mutex::new(store));
+        let (change_tx, change_rx) = mpsc::unbounded_channel();
+        // The parameter services and /rosout are ours (crate::param_services, crate::rosout):
+        // ros2-client's serve no descriptors and its /rosout writer keeps only the last line.
+        let options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
 
         let node_name = NodeName::new(&configured.identity.namespace, &configured.identity.name)
             .map_err(|e| StartupError::Name(format!("{e:?}")))?;
         let mut node = context
             .new_node(node_name, options)
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+        let services = crate::param_services::ParameterServices::create(
+            &mut node,
+            &context.get_parameter_events_topic(),
+            service_profile(),
+            Arc::clone(&store),
+            change_tx,
+        )
+        .map_err(StartupError::Dds)?;
+        let rosout = crate::rosout::publisher(&mut node)
+            .map_err(|e| StartupError::Dds(format!("/rosout: {e:?}")))?;
         let spinner = node
             .spinner()
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
         let spinner_thread = std::thread::Builder::new()
             .name("ros-spinner".into())
             .spawn(move || {
-                let _ = futures::executor::block_on(spinner.spin());
+                // The parameter services stop with the spinner (RosNode::shutdown).
+                futures::executor::block_on(futures::future::select(
+                    Box::pin(spinner.spin()),
+                    Box::pin(services.serve()),
+                ));
             })
             .map_err(|e| StartupError::Dds(format!("spinner thread: {e}")))?;
         let level = configured.args.log_level;
-        let logger = Logger::new(node.logging_handle(), &configured.identity, level);
+        let logger = Logger::new(Some(rosout), &configured.identity, level);
         crate::logging::forward_dds_log(&logger);
         let endpoints = Arc::new(Mutex::new(Vec::new()));
         let incompatibilities = Arc::new(Mutex::new(Vec::new()));

@@ -35,6 +35,7 @@ fn main() {
             transient_local: false,
             keep_last: Some(10),
         }]),
+        type_description_hash: JointState::type_hash(),
     };
     let t0: u64 = 1_767_225_600_000_000_000;
     let mut msg = JointState {

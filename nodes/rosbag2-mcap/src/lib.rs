@@ -12,8 +12,10 @@
 //!   encoding `ros2msg`, data = the full definition text (dependencies appended after
 //!   `=====…` / `MSG: pkg/msg/Type` separators, as `cpr_msgs::RosMessage::definition()` gives);
 //! - one channel per topic: message encoding `cdr`, metadata `offered_qos_profiles`
-//!   (rosbag2's QoS YAML text, see [`offered_qos_yaml`]) and `topic_type_hash` (empty: the
-//!   RIHS01 type hash is not computed here; rosbag2 accepts an empty hash);
+//!   (rosbag2's QoS YAML text, see [`offered_qos_yaml`]) and `topic_type_hash` (the type's
+//!   RIHS01 hash, [`TopicInfo::type_description_hash`], as `rosbag2_storage_mcap` writes the
+//!   topic's `type_description_hash`; empty when the writer does not know it, which rosbag2
+//!   accepts);
 //! - messages: the CDR payload as on the wire (4-byte encapsulation header included),
 //!   log time = receive time, publish time = the sender's stamp where known, sequence as given;
 //! - zstd-compressed chunks (default 1 MiB uncompressed, level 1) with chunk CRCs, message
@@ -25,7 +27,8 @@
 //! and `compression_mode` (rosbag2's own file compression is not used).
 //!
 //! `metadata.yaml` (`rosbag2_bagfile_information`, version 9, storage `mcap`, times in
-//! nanoseconds, topics with QoS as a YAML list, `files`, `custom_data: ~`, `ros_distro: jazzy`)
+//! nanoseconds, topics with QoS as a YAML list and their `type_description_hash`, `files`,
+//! `custom_data: ~`, `ros_distro: jazzy`)
 //! is written with a temporary file and a rename, at [`BagWriter::finish`] and at every split
 //! (then listing only the finished files), so a killed recorder leaves a usable bag for the
 //! files it completed.
@@ -77,6 +80,10 @@ pub struct TopicInfo {
     pub definition: String,
     /// rosbag2's QoS YAML text ("" allowed).
     pub offered_qos_profiles: String,
+    /// The type's RIHS01 hash (`RIHS01_<64 hex digits>`, REP 2011), as rosbag2 stores it
+    /// (`type_description_hash` in metadata.yaml, `topic_type_hash` in the MCAP channel);
+    /// "" if unknown.
+    pub type_description_hash: String,
 }
 
 /// How a [`BagWriter`] chunks, compresses and splits.

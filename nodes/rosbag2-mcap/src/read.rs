@@ -86,18 +86,17 @@ impl Registry {
 type Schemas = HashMap<u16, (String, String)>;
 
 /// A channel record as the bag's topic: type and definition from its schema (empty if the
-/// schema is unknown), QoS from the channel's `offered_qos_profiles` metadata.
+/// schema is unknown), QoS and type hash from the channel's `offered_qos_profiles` and
+/// `topic_type_hash` metadata.
 fn topic_info(channel: mcap::records::Channel, schemas: &Schemas) -> TopicInfo {
     let (type_name, definition) = schemas.get(&channel.schema_id).cloned().unwrap_or_default();
+    let meta = |key: &str| channel.metadata.get(key).cloned().unwrap_or_default();
     TopicInfo {
-        name: channel.topic,
         type_name,
         definition,
-        offered_qos_profiles: channel
-            .metadata
-            .get("offered_qos_profiles")
-            .cloned()
-            .unwrap_or_default(),
+        offered_qos_profiles: meta("offered_qos_profiles"),
+        type_description_hash: meta("topic_type_hash"),
+        name: channel.topic,
     }
 }
 

@@ -141,7 +141,10 @@ impl FileWriter {
             "offered_qos_profiles".to_string(),
             topic.offered_qos_profiles.clone(),
         );
-        meta.insert("topic_type_hash".to_string(), String::new());
+        meta.insert(
+            "topic_type_hash".to_string(),
+            topic.type_description_hash.clone(),
+        );
         let id = self.w()?.add_channel(schema, &topic.name, "cdr", &meta);
         let id = id.map_err(|e| BagError::mcap(&self.path, "cannot write channel", &e))?;
         self.channels.push(id);

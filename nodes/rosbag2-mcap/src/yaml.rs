@@ -200,6 +200,18 @@ fn qos_block(text: &str, indent: usize) -> String {
     }
 }
 
+/// A type hash as rosbag2 writes it: plain (`RIHS01_…`) when it is one, else quoted (`""`).
+fn hash_scalar(hash: &str) -> String {
+    let plain = hash.starts_with("RIHS01_")
+        && hash.len() == 7 + 64
+        && hash[7..].bytes().all(|b| b.is_ascii_hexdigit());
+    if plain {
+        hash.to_string()
+    } else {
+        quote(hash)
+    }
+}
+
 /// The BagMetadata mapping (without the `rosbag2_bagfile_information` key) at `indent`.
 pub(crate) fn metadata_body(
     files: &[FileMeta],
@@ -232,7 +244,11 @@ pub(crate) fn metadata_body(
                 "{p}      offered_qos_profiles:{}",
                 qos_block(&t.offered_qos_profiles, indent + 8)
             );
-            let _ = writeln!(o, "{p}      type_description_hash: \"\"");
+            let _ = writeln!(
+                o,
+                "{p}      type_description_hash: {}",
+                hash_scalar(&t.type_description_hash)
+            );
             let _ = writeln!(o, "{p}    message_count: {n}");
         }
     }
@@ -356,6 +372,10 @@ fn parse_body(root: &Yaml) -> Result<MetadataYaml, String> {
                     type_name: get_str(&tm["type"], &what("type"))?,
                     definition: String::new(),
                     offered_qos_profiles: qos,
+                    type_description_hash: get_str(
+                        &tm["type_description_hash"],
+                        &what("type_description_hash"),
+                    )?,
                 },
                 get_u64(&t["message_count"], &what("message_count"))?,
             ));
@@ -435,6 +455,8 @@ mod tests {
                 type_name: "std_msgs/msg/String".into(),
                 definition: "string data".into(),
                 offered_qos_profiles: qos.clone(),
+                type_description_hash:
+                    "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18".into(),
             },
             3,
         )];
@@ -452,6 +474,14 @@ mod tests {
         let m = parse_body(&docs[0]).unwrap();
         assert_eq!(m.topics[0].0.name, "/a \"b\"");
         assert_eq!(m.topics[0].0.offered_qos_profiles, qos);
+        assert_eq!(
+            m.topics[0].0.type_description_hash,
+            topics[0].0.type_description_hash
+        );
+        // Written plain, as rosbag2 does.
+        assert!(text.contains(
+            "      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18\n"
+        ));
         assert_eq!(m.duration_ns, 500_000_000);
         let nested = &docs[0]["rosbag2_bagfile_information"]["topics_with_message_count"][0]
             ["topic_metadata"]["offered_qos_profiles"][0];

@@ -22,6 +22,7 @@ pub fn topic<M: RosMessage>(name: &str, reliable: bool) -> TopicInfo {
             transient_local: false,
             keep_last: Some(10),
         }]),
+        type_description_hash: M::type_hash(),
     }
 }
 

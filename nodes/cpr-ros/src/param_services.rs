@@ -40,8 +40,8 @@ use std::sync::{Arc, Mutex};
 use tokio::sync::mpsc;
 
 /// The parameter every ROS 2 node has. The nodes here stamp with wall-clock time and pace
-/// on the monotonic clock, so it is declared read-only `false`: a request for simulated time
-/// is refused with a reason instead of being accepted and ignored.
+/// on the monotonic clock, so it is declared `false` and read-only: a request for simulated
+/// time is refused with a reason instead of being accepted and ignored.
 pub fn use_sim_time_declaration() -> ParameterDeclaration {
     ParameterDeclaration::new("use_sim_time", false)
         .description(

@@ -49,7 +49,8 @@ fn descriptor<'a>(described: &'a Value, name: &str) -> &'a Value {
 /// `ros2 param describe /cpr/cpr_controller ...` as a Cyclone DDS client asks it:
 /// DescribeParameters gives the controller's declarations (README "Controller parameters"),
 /// and GetParameters, GetParameterTypes, ListParameters and SetParameters answer from the
-/// same store (a read-only parameter refused with the reason, a change taken).
+/// same store (a read-only parameter refused with the reason, a change taken and published
+/// on /parameter_events).
 #[test]
 fn a_cyclone_client_gets_the_declared_descriptions_ranges_and_read_only_flags() {
     let ns = NetNs::new("describe");
@@ -162,6 +163,12 @@ fn a_cyclone_client_gets_the_declared_descriptions_ranges_and_read_only_flags() 
         json!({"successful": true, "reason": ""}),
         "{r}"
     );
+    // And announced on /parameter_events, as rclcpp does; the refused one is not.
+    assert_eq!(
+        r["events"],
+        json!([{"changed": {"kp": {"type": 3, "value": 600.0}}, "new": 0, "deleted": 0}]),
+        "{r}"
+    );
 }
 
 /// The line number of the logging call that logs `text` in `file` (the line of the call
@@ -180,15 +187,21 @@ fn call_line(file: &Path, text: &str) -> u32 {
     call as u32 + 1
 }
 
-/// A node logs a few lines; a reader that joins /rosout only later, with rcl's QoS
-/// (reliable, transient local, keep last 1000, lifespan 10 s), still receives every one of
-/// them (ros2-client's own writer kept only the last), each with the file and line of its
-/// call and, for the `log_info!` macro, its function; and the writer offers rcl's QoS.
+/// A node logs a few lines while one tool reads /rosout (as a recorder or rqt_console
+/// would); a second reader that joins only later, with rcl's QoS (reliable, transient local,
+/// keep last 1000, lifespan 10 s), still receives every one of them, each with the file and
+/// line of its call and, for the `log_info!` macro, its function; and the writer offers
+/// rcl's QoS. RustDDS trims a writer's history to its depth once every reader has
+/// acknowledged it (every 6 s, rtps/writer.rs `handle_cache_cleaning`): ros2-client's own
+/// keep-last-1 writer then keeps only the newest line for the late joiner.
 #[test]
 fn a_late_rosout_reader_gets_every_earlier_line_with_its_call_site() {
     let ns = NetNs::new("rosout");
     let node = ChildGuard::spawn("demo_node", ns.command(binary("demo_node")));
-    // Two run-time changes: two more lines ("amplitude now ..."), logged before the reader.
+    let mut early = python_peer(&ns, "cyclone_peer.py");
+    early.args(["rosout", "--duration", "16", "--node", "cpr.cpr_demo"]);
+    let early = ChildGuard::spawn("early rosout reader", early);
+    // Two run-time changes: two lines ("amplitude now ..."), read by the early reader.
     let set = peer(
         &ns,
         &[
@@ -201,13 +214,19 @@ fn a_late_rosout_reader_gets_every_earlier_line_with_its_call_site() {
         Duration::from_secs(30),
     );
     assert_eq!(set["set"][1]["successful"], true, "{set}");
-    std::thread::sleep(Duration::from_secs(1));
+    // Past a cleaning of the writer's history, yet within the 10 s lifespan of the lines.
+    std::thread::sleep(Duration::from_millis(7500));
     let r = peer(
         &ns,
-        &["rosout", "--duration", "3", "--node", "cpr.cpr_demo"],
+        &["rosout", "--duration", "2", "--node", "cpr.cpr_demo"],
         Duration::from_secs(20),
     );
+    let early = early
+        .wait_with_timeout(Duration::from_secs(30))
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
     let logs = stop(node);
+    assert!(early.contains("amplitude now 1.25"), "{early}\n{logs}");
     assert_eq!(r["ok"], true, "{r}\n{logs}");
     let joined_at = r["joined_at"].as_f64().unwrap();
     let records = r["records"].as_array().unwrap();
@@ -218,25 +237,40 @@ fn a_late_rosout_reader_gets_every_earlier_line_with_its_call_site() {
             .find(|m| m["msg"].as_str().is_some_and(|s| s.contains(text)))
             .unwrap_or_else(|| panic!("no /rosout line with {text:?}: {r}\n{logs}"))
     };
-    let up = find("/cpr/cpr_demo up: rate 50 Hz");
     let first = find("amplitude now 0.75");
     let second = find("amplitude now 1.25");
-    for m in [up, first, second] {
+    let macro_line = call_line(&source, "amplitude now {amplitude}");
+    for m in [first, second] {
         assert_eq!(m["file"], "nodes/cpr-ros/examples/demo_node.rs", "{m}");
+        assert_eq!(m["line"], macro_line, "{m}");
+        assert_eq!(m["function"], "demo_node::run", "{m}");
         assert_eq!(m["level"], 20, "{m}");
         assert_eq!(m["name"], "cpr.cpr_demo", "{m}");
-        // Logged before the reader existed: delivered from the writer's history.
-        assert!(m["stamp"].as_f64().unwrap() < joined_at, "{m} {joined_at}");
+        // Logged seconds before the reader existed: delivered from the writer's history.
+        assert!(
+            m["stamp"].as_f64().unwrap() < joined_at - 5.0,
+            "{m} {joined_at}"
+        );
     }
-    assert_eq!(up["line"], call_line(&source, "up: rate"), "{up}");
-    assert_eq!(up["function"], "", "{up}");
-    let macro_line = call_line(&source, "amplitude now {amplitude}");
-    assert_eq!(first["line"], macro_line, "{first}");
-    assert_eq!(second["line"], macro_line, "{second}");
-    assert_eq!(first["function"], "demo_node::run", "{first}");
     // In the order logged.
     let index = |m: &Value| records.iter().position(|x| x == m).unwrap();
-    assert!(index(up) < index(first) && index(first) < index(second));
+    assert!(index(first) < index(second));
+    // A method call (no macro) has file and line, no function. The start-up line may have
+    // outlived its 10 s lifespan by now; the early reader saw it.
+    let early: Value = serde_json::from_str(early.trim()).unwrap_or(Value::Null);
+    let up = early["records"]
+        .as_array()
+        .and_then(|a| {
+            a.iter().find(|m| {
+                m["msg"]
+                    .as_str()
+                    .is_some_and(|s| s.contains("up: rate 50 Hz"))
+            })
+        })
+        .unwrap_or_else(|| panic!("no start-up line: {early}"));
+    assert_eq!(up["file"], "nodes/cpr-ros/examples/demo_node.rs", "{up}");
+    assert_eq!(up["line"], call_line(&source, "up: rate"), "{up}");
+    assert_eq!(up["function"], "", "{up}");
 
     // The writer as discovery shows it: rcl's reliability, durability and lifespan (the
     // history depth is not part of the DDS publication data).

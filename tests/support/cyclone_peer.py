@@ -23,7 +23,8 @@ talks to our nodes with ROS 2 type and topic names.
                                                    # ListParameters and SetParameters of NODE
                                                    # (/ns/name), called over
                                                    # rq/<NODE>/<service>Request and
-                                                   # rr/<NODE>/<service>Reply
+                                                   # rr/<NODE>/<service>Reply; with --set also
+                                                   # the node's /parameter_events
     cyclone_peer.py rosout [--duration S] [--node LOGGER]
                                                    # join /rosout with rcl's QoS, print what
                                                    # arrives in S s and the QoS of its writers
@@ -386,6 +387,16 @@ class ListParameters_Response(IdlStruct, typename="rcl_interfaces::srv::dds_::Li
 
 @dataclass
 @annotate.final
+class ParameterEvent(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterEvent_"):
+    stamp: Time
+    node: str
+    new_parameters: sequence[Parameter]
+    changed_parameters: sequence[Parameter]
+    deleted_parameters: sequence[Parameter]
+
+
+@dataclass
+@annotate.final
 class SetParameters_Request(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
     parameters: sequence[Parameter]
 
@@ -490,6 +501,8 @@ def params(node, describe, get, types, list_all, assignments, timeout_s):
             ListParameters_Request(prefixes=[], depth=0), "list",
             lambda r: {"names": list(r.result.names), "prefixes": list(r.result.prefixes)})
     if assignments:
+        # rclcpp's parameter service publishes each accepted change on /parameter_events.
+        events = DataReader(dp, Topic(dp, "rt/parameter_events", ParameterEvent), qos=reliable(depth=100))
         request = SetParameters_Request(parameters=[Parameter(name=n, value=parameter_value(v))
                                                     for n, v in assignments])
         reply = call_service(dp, f"{node}/set_parameters", SetParameters_Request,
@@ -498,6 +511,14 @@ def params(node, describe, get, types, list_all, assignments, timeout_s):
             out["ok"] = False
         else:
             out["set"] = [{"successful": r.successful, "reason": r.reason} for r in reply.results]
+        out["events"] = []
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            for e in events.take(N=10):
+                if e.node == node:
+                    out["events"].append({"changed": {p.name: value_json(p.value) for p in e.changed_parameters},
+                                          "new": len(e.new_parameters), "deleted": len(e.deleted_parameters)})
+            time.sleep(0.02)
     print(json.dumps(out), flush=True)
     return 0 if out["ok"] else 1
 

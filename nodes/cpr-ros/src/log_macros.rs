@@ -90,5 +90,15 @@ mod tests {
             in_closure(),
             "cpr_ros::log_macros::tests::function_name_is_the_enclosing_function"
         );
+        struct Loop;
+        impl Loop {
+            fn step(&self) -> &'static str {
+                crate::function_name!()
+            }
+        }
+        assert_eq!(
+            Loop.step(),
+            "cpr_ros::log_macros::tests::function_name_is_the_enclosing_function::Loop::step"
+        );
     }
 }

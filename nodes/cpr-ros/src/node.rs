@@ -144,7 +144,7 @@ impl RosNode {
         let store = Arc::new(Mutex::new(store));
         let (change_tx, change_rx) = mpsc::unbounded_channel();
         // The parameter services and /rosout are ours (crate::param_services, crate::rosout):
-        // ros2-client's serve no descriptors and its /rosout writer keeps only the last line.
+        // ros2-client's services serve no descriptors, its /rosout writer keeps only one line.
         let options = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);

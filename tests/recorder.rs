@@ -632,6 +632,7 @@ fn joint_states_bag(bag: &Path, t0_ns: u64) -> Vec<u64> {
             name: JOINT_STATES.into(),
             type_name: JointState::ROS_NAME.into(),
             definition: JointState::definition(),
+            type_description_hash: JointState::type_hash(),
             offered_qos_profiles: String::new(),
         })
         .expect("topic");

@@ -362,8 +362,11 @@ fn estop_disables_within_a_cycle_and_stays_latched() {
         .find(|(t, r)| *t > at && *r == Request::Disable)
         .map(|(t, _)| t.duration_since(at))
         .unwrap();
+    // The rule (Disable in the very next cycle) is the drive session's and is tested there
+    // cycle by cycle (`estop_sends_disable_in_the_next_cycle_until_the_drive_reports_disabled`);
+    // this real thread on a shared host only has to show it within a stall's time.
     assert!(
-        disable_at <= Duration::from_millis(2),
+        disable_at <= Duration::from_millis(50),
         "Disable after {disable_at:?}"
     );
     // No SetTorques after the Disable; ReadState keeps the joint states coming.

@@ -63,6 +63,7 @@ impl BagSink {
                     name: topic.to_string(),
                     type_name: M::ROS_NAME.to_string(),
                     definition: M::definition(),
+                    type_description_hash: M::type_hash(),
                     offered_qos_profiles: offered_qos_yaml(&[QosProfile {
                         reliable: qos.reliable,
                         transient_local: qos.transient_local,

@@ -1,8 +1,10 @@
 //! The main job: `cpr-launch sim --mode cpr` finds the simulated chest (Tsitlik's model,
 //! hundreds of newtons at 50 mm), locks the start position, and compresses. Measured from
 //! /cpr/platform_position (FK of the measured joints): the rate within ±1 /min of the
-//! setting and the depth within ±1 mm, over at least 30 s, for continuous and 30:2 with its
-//! ventilation pause (strokes within ±1 mm, with the exceptions stated in `check`).
+//! setting and the depth within ±1 mm (strokes within ±1 mm, with the exceptions stated in
+//! `check`). What only the processes show is this: the closed loop over DDS at 1 kHz on this
+//! machine. The modes, pauses and stroke-by-stroke numbers are tested lock-step, on simulated
+//! time, in nodes/cpr-sim/tests/compressions.rs.
 
 use cpr_integration_tests::{binary, ChildGuard, NetNs};
 use serde_json::Value;
@@ -111,31 +113,14 @@ fn start_height(samples: &[(f64, f64)]) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64, pause_s: Option<f64>) {
-    assert!(strokes.len() >= 40, "only {} strokes", strokes.len());
+fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64) {
+    assert!(strokes.len() >= 30, "only {} strokes", strokes.len());
     // The first strokes after the start settle the load compensation: judge from the 5th on.
     let judged = &strokes[4..];
-    let mut intervals: Vec<f64> = judged
+    let intervals: Vec<f64> = judged
         .windows(2)
         .map(|w| w[1].bottom_time - w[0].bottom_time)
         .collect();
-    let period = 60.0 / expected_rate;
-    if let Some(pause) = pause_s {
-        let long: Vec<f64> = intervals
-            .iter()
-            .copied()
-            .filter(|i| *i > 1.5 * period)
-            .collect();
-        assert!(!long.is_empty(), "no ventilation pause seen");
-        for l in &long {
-            assert!(
-                (l - period - pause).abs() < 0.2,
-                "pause of {:.2} s, expected {pause} s",
-                l - period
-            );
-        }
-        intervals.retain(|i| *i <= 1.5 * period);
-    }
     let rate = 60.0 / (intervals.iter().sum::<f64>() / intervals.len() as f64);
     let depths: Vec<f64> = judged.iter().map(|s| s.depth).collect();
     let mean_depth = depths.iter().sum::<f64>() / depths.len() as f64;
@@ -181,30 +166,15 @@ fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64, pause_s: O
 
 #[test]
 fn continuous_compressions_against_the_chest() {
-    let (samples, log) = run_cpr(&["    mode: continuous"], 45);
+    let (samples, log) = run_cpr(&["    mode: continuous"], 35);
     let start = start_height(&samples);
     let found = strokes(&samples, start);
-    if found.len() < 40 {
+    if found.len() < 30 {
         panic!(
             "{} strokes\n{}",
             found.len(),
             log.lines().rev().take(40).collect::<Vec<_>>().join("\n")
         );
     }
-    check(&found, 102.0, 0.053, None);
-}
-
-#[test]
-fn thirty_to_two_with_ventilation_pauses() {
-    let (samples, log) = run_cpr(&["    mode: \"30:2\"", "    ventilation_pause: 3.0"], 50);
-    let start = start_height(&samples);
-    let found = strokes(&samples, start);
-    if found.len() < 40 {
-        panic!(
-            "{} strokes\n{}",
-            found.len(),
-            log.lines().rev().take(40).collect::<Vec<_>>().join("\n")
-        );
-    }
-    check(&found, 102.0, 0.053, Some(3.0));
+    check(&found, 102.0, 0.053);
 }

@@ -14,12 +14,14 @@
 //! | row | T | D | then |
 //! | --- | --- | --- | --- |
 //! | kill -9 controller, bridge | 100 ms | 15 mm | |
-//! | kill -9 trajectory, IK (held at rest; setpoints extrapolated for 50 ms first) | 2 s | 35 mm | |
+//! | kill -9 trajectory (held at rest; setpoints extrapolated for 50 ms first) | 2 s | 35 mm | |
 //! | e-stop from a Cyclone DDS participant (latched, default and sensor-data QoS) | 200 ms | 15 mm | STOPPED, latched, nuts still (1 mm) |
-//! | serial cut, corrupted, stalled | 100 ms | 15 mm | no resumption after the fault |
-//! | serial replies delayed 50 ms | 200 ms | 15 mm | no resumption after the fault |
 //! | flood of NaN/inf/out-of-range setpoints and teleop targets (9000 in 3 s) | — | — | compressions continue, none deeper |
-//! | out-of-range joint setpoints to the controller | — | 0.2 mm | rejected, counted |
+//!
+//! What is logic — the same rows on a deterministic clock, the serial line's faults, a dead
+//! IK, out-of-range joint setpoints — is tested in lock step (`nodes/cpr-sim/tests/faults.rs`,
+//! the cores' unit tests). These rows are what only real processes show: kill -9, DDS from a
+//! participant the project did not write.
 //!
 //! "No resumption": once the loop has been lost for `loop_timeout` (0.5 s) the trajectory
 //! stops (STOPPED until `reset`) and publishes no setpoints; when the line comes back the
@@ -104,22 +106,6 @@ fn kill_trajectory_during_compressions() {
     );
 }
 
-#[test]
-fn kill_ik_during_compressions() {
-    let mut stack = compressing("k-ik");
-    let (t, at) = kill(&mut stack, "ik");
-    stack.await_safe_state(
-        "kill-9 ik",
-        t,
-        at,
-        SafeStateBound {
-            torque_free: false,
-            ..torque_free(2000, 35.0)
-        },
-        true,
-    );
-}
-
 /// An e-stop from a Cyclone DDS participant publishing with `qos` (cyclone_peer.py's
 /// profiles), once `readers` of our /cpr/estop readers matched it: at rest with zero torque
 /// within 200 ms, and then STOPPED, latched, the nut not moving.
@@ -159,10 +145,6 @@ fn estop_from_cyclone_dds(qos: &str, readers: usize) {
     );
 }
 
-// Readers of /cpr/estop in the compressing stack: bridge, controller and trajectory read it
-// three ways each (cpr_ros::estop); a latched writer matches all nine, a volatile reliable
-// one the six volatile readers, a best-effort one the three best-effort readers.
-
 #[test]
 fn estop_from_cyclone_dds_latched_qos_during_compressions() {
     estop_from_cyclone_dds("latched", 9);
@@ -178,20 +160,6 @@ fn estop_from_cyclone_dds_default_qos_during_compressions() {
 #[test]
 fn estop_from_cyclone_dds_sensor_data_qos_during_compressions() {
     estop_from_cyclone_dds("sensor", 3);
-}
-
-/// A fault on the serial line from the simulator's control socket; returns the time it was
-/// sent and the position as it took effect (sampled right after the simulator's answer).
-fn line_fault(stack: &Stack, command: &str) -> (Instant, [f64; 3]) {
-    let t = Instant::now();
-    let answer = stack.sim_command(command);
-    let at = stack.plant().position;
-    assert_eq!(
-        answer.as_ref().and_then(|a| a.as_str()),
-        None,
-        "{command}: {answer:?}"
-    );
-    (t, at)
 }
 
 /// After the fault has gone: compressions do not resume on their own. The trajectory has
@@ -227,82 +195,6 @@ fn stays_stopped(stack: &mut Stack, row: &str, at_fault: [f64; 3], max_move_m: f
             stack.stop_and_collect_logs()
         );
     }
-}
-
-/// One serial-line row: the fault (`command` on the simulator's control socket), the safe
-/// state within `ms`; at `end_after` from the fault it ends (on its own, or by `clear`); then
-/// no resumption.
-fn serial_row(
-    label: &str,
-    row: &str,
-    command: &str,
-    ms: u64,
-    clear: Option<&str>,
-    end_after: Duration,
-) {
-    let mut stack = compressing(label);
-    let (t, at) = line_fault(&stack, command);
-    stack.await_safe_state(row, t, at, torque_free(ms, 15.0), true);
-    // The fault lasts until `end_after` from its start (on its own, or cleared then).
-    while t.elapsed() < end_after {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    if let Some(c) = clear {
-        stack.sim_command(c);
-    }
-    stays_stopped(&mut stack, row, at, 20e-3);
-}
-
-#[test]
-fn serial_link_cut_during_compressions() {
-    // The pty closes for 2 s: the drive hears nothing, its watchdog zeroes the torque.
-    serial_row(
-        "s-cut",
-        "serial cut",
-        "disconnect 2s",
-        100,
-        None,
-        Duration::from_millis(2500),
-    );
-}
-
-#[test]
-fn serial_line_corrupted_during_compressions() {
-    // Half the bytes in each direction get a bit flipped: no frame passes the CRC.
-    serial_row(
-        "s-bad",
-        "serial corrupted",
-        "fault corrupt=0.5,rx-corrupt=0.5",
-        100,
-        Some("fault clear"),
-        Duration::from_millis(1500),
-    );
-}
-
-#[test]
-fn serial_line_delayed_during_compressions() {
-    // Every reply 50 ms late (50 times the control period).
-    serial_row(
-        "s-lat",
-        "serial delayed 50 ms",
-        "fault latency=50ms",
-        200,
-        Some("fault clear"),
-        Duration::from_millis(1500),
-    );
-}
-
-#[test]
-fn serial_line_stalled_during_compressions() {
-    // The drive ignores the line for 2 s.
-    serial_row(
-        "s-stall",
-        "serial stalled",
-        "fault stall-for=2s",
-        100,
-        None,
-        Duration::from_millis(2500),
-    );
 }
 
 /// The deepest chest compression (m) seen by polling the plant for `d`.
@@ -416,49 +308,32 @@ fn a_flood_of_bad_setpoints_and_teleop_targets_leaves_compressions_undisturbed()
             stack.stop_and_collect_logs()
         );
     }
-    // Every bad task setpoint was rejected by the IK node and counted.
-    let rejected: u64 = diagnostic_value(&stack, "cpr_ik", "rejected")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
-    assert!(rejected >= count / 3, "IK rejected {rejected}");
-}
-
-#[test]
-fn out_of_range_joint_setpoints_are_rejected_by_the_controller() {
-    // No trajectory: the controller holds the platform where it is; an outside publisher
-    // sends joint setpoints beyond the prismatic limit (±50 mm is ±104.7 rad).
-    let stack = Stack::start("jsp", &[], &[]);
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while stack.plant().torque_free() {
-        assert!(Instant::now() < deadline, "the loop never closed");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let before = stack.plant().position;
-    let json = r#"{"header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""},"name":["screw_1","screw_2","screw_3"],"position":[200.0,200.0,200.0],"velocity":[0.0,0.0,0.0],"acceleration":[0.0,0.0,0.0]}"#;
-    let _ = stack.probe(
-        &[
-            "pub",
-            "joint_setpoint",
-            "cpr_msgs/msg/JointSetpoint",
-            json,
-            "--rate",
-            "200",
-            "--count",
-            "200",
-        ],
-        Duration::from_secs(5),
+    // Every bad input was rejected and counted where it arrived: task setpoints by the IK,
+    // joint setpoints by the controller, teleop targets by the trajectory. Task and joint
+    // setpoints are best effort (a keep-last reader may drop some under 3000 messages a
+    // second: at most 10 % here); teleop targets are reliable.
+    let counted = |node: &str, key: &str| -> u64 {
+        diagnostic_value(&stack, node, key)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    };
+    let third = count / 3;
+    let ik = counted("cpr_ik", "rejected");
+    let controller = counted("cpr_controller", "rejected_setpoints");
+    let teleop = counted("cpr_trajectory", "teleop_rejected");
+    eprintln!(
+        "FLOOD rejected: IK {ik}, controller {controller}, trajectory {teleop} of {third} each"
     );
-    let after = stack.plant();
     assert!(
-        after.distance(before) < 2e-4,
-        "moved {:.2} mm toward the out-of-range setpoint",
-        after.distance(before) * 1e3
+        ik >= third * 9 / 10 && ik <= third,
+        "IK rejected {ik} of {third}"
     );
-    let rejected: u64 = diagnostic_value(&stack, "cpr_controller", "rejected_setpoints")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
     assert!(
-        rejected >= 150,
-        "the controller counted {rejected} rejections"
+        controller >= third * 9 / 10 && controller <= third,
+        "controller rejected {controller} of {third}"
+    );
+    assert_eq!(
+        teleop, third,
+        "trajectory rejected {teleop} teleop targets of {third}"
     );
 }

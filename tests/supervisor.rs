@@ -1,26 +1,19 @@
 //! `cpr-supervisor` on the whole simulated stack (simulator with Tsitlik's chest, bridge, IK,
 //! controller at the contact gains, trajectory compressing on its own as `cpr-launch sim
-//! --mode cpr` does): it trips the latched /cpr/estop when the controller is killed, when
-//! the tracking error exceeds its limit and when the depth exceeds the maximum; its reset
-//! is refused while the cause persists and accepted once it is gone; /diagnostics_agg has a
-//! level per node. The scenarios run one at a time (one stack each).
+//! --mode cpr` does): it trips the latched /cpr/estop when the tracking error exceeds its
+//! limit; its reset, called over DDS, is refused while the cause persists and accepted once
+//! it is gone; /diagnostics_agg has a level per node. Every other trip (force, depth, lost
+//! node) is tested lock-step in nodes/cpr-sim/tests/supervisor.rs.
 
 use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
 use serde_json::Value;
 use std::sync::Mutex;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
-}
-
-fn now_s() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64()
 }
 
 /// The stack with the trajectory compressing (auto start on the chest at z = −128 mm) and
@@ -180,97 +173,6 @@ fn position(state: &Value) -> [f64; 3] {
     [f(&p[0]), f(&p[1]), f(&p[2])]
 }
 
-/// The platform at rest: no torque, velocity zero, not moving over 0.3 s (simulator truth).
-fn assert_at_rest(stack: &Stack) {
-    let a = stack.sim_command("state").expect("sim state");
-    std::thread::sleep(Duration::from_millis(300));
-    let b = stack.sim_command("state").expect("sim state");
-    let (pa, pb) = (position(&a), position(&b));
-    let moved =
-        ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
-    assert!(moved < 1e-5, "moved {moved} m at rest: {a} → {b}");
-    let v = &b["platform_velocity_m_s"];
-    let speed = (f(&v[0]).powi(2) + f(&v[1]).powi(2) + f(&v[2]).powi(2)).sqrt();
-    assert!(speed < 1e-6, "{b}");
-}
-
-#[test]
-fn killing_the_controller_trips_the_estop_and_the_platform_rests() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut stack = compressing_stack("sup-kill", &[]);
-    // Per node: all there; the controller, IK, trajectory and supervisor not in ERROR while
-    // compressing (the bridge may report a late command of a loaded host as ERROR).
-    let agg = aggregate(&stack);
-    for node in [
-        "cpr_dct0040_bridge",
-        "cpr_controller",
-        "cpr_ik",
-        "cpr_trajectory",
-        "cpr_supervisor",
-    ] {
-        let level = agg_level(&agg, &format!("/cpr/{node}"));
-        assert!(level.is_some(), "{node} missing in {agg}");
-        if node != "cpr_dct0040_bridge" {
-            assert!(level.is_some_and(|l| l <= 1), "{node}: {level:?} in {agg}");
-        }
-    }
-    assert_eq!(
-        agg_level(&agg, "/cpr/cpr_supervisor"),
-        Some(0),
-        "{}",
-        supervisor_message(&agg)
-    );
-
-    // Nothing on /cpr/estop yet; kill the controller mid-compression.
-    let mut echo = stack.ns.command(binary("cpr-probe"));
-    echo.args([
-        "echo",
-        "estop",
-        "std_msgs/msg/Bool",
-        "--count",
-        "1",
-        "--timeout",
-        "10",
-    ]);
-    let echo = ChildGuard::spawn("estop echo", echo);
-    std::thread::sleep(Duration::from_millis(1500));
-    let killed_at = now_s();
-    stack.process("controller").expect("controller").signal(9);
-    let out = echo
-        .wait_with_timeout(Duration::from_secs(15))
-        .expect("echo ends");
-    let line: Value = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .find_map(|l| serde_json::from_str(l).ok())
-        .expect("an e-stop message");
-    assert_eq!(line["msg"]["data"], true, "{line}");
-    let latency = f(&line["t"]) - killed_at;
-    eprintln!("e-stop {latency:.3} s after the controller was killed");
-    // controller_state_timeout is 0.5 s in params/sim.yaml; checks at 200 Hz.
-    assert!(
-        latency > 0.45 && latency < 1.1,
-        "e-stop {latency} s after the kill"
-    );
-    assert_at_rest(&stack);
-    // The reason is on /diagnostics_agg; the controller is the node in ERROR.
-    let agg = aggregate(&stack);
-    let why = supervisor_message(&agg);
-    assert!(why.contains("controller gone"), "{why}");
-    assert_eq!(agg_level(&agg, "/cpr/cpr_controller"), Some(2), "{agg}");
-    assert_eq!(agg_level(&agg, "/cpr"), Some(2), "{agg}");
-    // Reset refused while the controller is gone.
-    let refused = call(&stack, "/cpr/cpr_supervisor/reset");
-    assert_eq!(refused["success"], false, "{refused}");
-    assert!(
-        refused["message"]
-            .as_str()
-            .unwrap()
-            .contains("controller_state"),
-        "{refused}"
-    );
-    assert!(wait_estop(&stack, true, 3.0), "still latched");
-}
-
 #[test]
 fn tracking_error_limit_trips_and_reset_waits_for_the_cause_to_go() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -326,41 +228,4 @@ fn tracking_error_limit_trips_and_reset_waits_for_the_cause_to_go() {
     std::thread::sleep(Duration::from_millis(500));
     let b = position(&stack.sim_command("state").expect("sim state"));
     assert!((a[2] - b[2]).abs() < 1e-4, "{a:?} → {b:?}");
-}
-
-#[test]
-fn depth_beyond_the_maximum_trips_and_the_platform_stops() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let stack = compressing_stack("sup-depth", &[]);
-    // 53 mm strokes against a maximum of 40 + 5 mm.
-    param_set(&stack, "max_depth", "0.040");
-    assert!(wait_estop(&stack, true, 5.0), "e-stop on the depth");
-    let agg = aggregate(&stack);
-    let why = supervisor_message(&agg);
-    assert!(why.contains("depth"), "{why}");
-    // It tripped on the way down, between 45 mm and the stroke's 53 mm below the start (at
-    // 45 mm itself when the sample that crossed it was only µm beyond: ≥, as printed).
-    let depth_mm: f64 = why
-        .split("depth ")
-        .nth(1)
-        .and_then(|s| s.split(" mm").next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{why}"));
-    assert!((45.0..54.0).contains(&depth_mm), "{why}");
-    assert_at_rest(&stack);
-    let state = stack.sim_command("state").expect("sim state");
-    let chest_depth = f(&state["chest_depth_m"]);
-    assert!(
-        chest_depth > 0.040 && chest_depth < 0.06,
-        "stopped in the chest at {chest_depth} m: {state}"
-    );
-    // The trajectory is STOPPED by the e-stop: no compressions run, the cause is gone.
-    let status = latest(&stack, "status", "cpr_msgs/msg/CprStatus", 1.5);
-    assert_eq!(status["msg"]["phase"], "STOPPED", "{status}");
-    let accepted = call(&stack, "/cpr/cpr_supervisor/reset");
-    assert_eq!(accepted["success"], true, "{accepted}");
-    assert!(
-        accepted["message"].as_str().unwrap().contains("depth"),
-        "{accepted}"
-    );
 }

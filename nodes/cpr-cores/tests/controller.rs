@@ -1,7 +1,9 @@
 //! Every rule of the controller core, each test named after the behaviour it pins. Times are
 //! node seconds; the robot is the prototype, at rest at a point of its workspace.
 
-use cpr_cores::controller::{ControllerCore, ControllerParams, Fault, JointMeasurement, JointTarget};
+use cpr_cores::controller::{
+    ControllerCore, ControllerParams, Fault, JointMeasurement, JointTarget,
+};
 use cpr_model::dynamics::{dynamics_at_screw_state, load_torque};
 use cpr_model::kinematics::inverse_kinematics;
 use cpr_model::RobotModel;
@@ -41,7 +43,9 @@ fn target(stamp: f64, angle: Vector3<f64>) -> JointTarget {
 
 /// The gravity torques at `angle` (what holds the platform at rest).
 fn gravity(angle: Vector3<f64>) -> Vector3<f64> {
-    dynamics_at_screw_state(&model(), &angle, &Vector3::zeros()).unwrap().gravity
+    dynamics_at_screw_state(&model(), &angle, &Vector3::zeros())
+        .unwrap()
+        .gravity
 }
 
 #[test]
@@ -51,7 +55,11 @@ fn at_rest_on_the_setpoint_the_torque_is_the_gravity_torque() {
     c.joint_setpoint(0.0, &target(0.0, a)).unwrap();
     let cycle = c.measurement(0.001, &measured(0.001, a, None));
     assert_eq!(cycle.fault, None);
-    assert!((cycle.torque - gravity(a)).norm() < 1e-12, "{:?}", cycle.torque);
+    assert!(
+        (cycle.torque - gravity(a)).norm() < 1e-12,
+        "{:?}",
+        cycle.torque
+    );
     assert!(cycle.output.position_error.norm() < 1e-15);
 }
 
@@ -65,7 +73,9 @@ fn a_joint_state_older_than_the_limit_by_its_stamp_gives_zero_torque_and_a_fault
     assert_eq!(ok.fault, None, "2 ms old is fresh");
     let old = c.measurement(0.0110, &measured(0.0070, a, None));
     assert_eq!(old.torque, Vector3::zeros());
-    assert!(matches!(old.fault, Some(Fault::StaleJointStates { age }) if (age - 0.004).abs() < 1e-12));
+    assert!(
+        matches!(old.fault, Some(Fault::StaleJointStates { age }) if (age - 0.004).abs() < 1e-12)
+    );
     assert!(old.fault_onset);
     let again = c.measurement(0.0111, &measured(0.0071, a, None));
     assert!(!again.fault_onset, "one onset per episode");
@@ -92,9 +102,16 @@ fn without_fresh_setpoints_the_measured_position_is_held() {
     let mut c = core();
     c.joint_setpoint(0.0, &target(0.0, b)).unwrap();
     let tracking = c.measurement(0.01, &measured(0.01, a, None));
-    assert!((tracking.output.position_error - (b - a)).norm() < 1e-12, "tracks b while fresh");
+    assert!(
+        (tracking.output.position_error - (b - a)).norm() < 1e-12,
+        "tracks b while fresh"
+    );
     let held = c.measurement(0.0601, &measured(0.0601, a, None));
-    assert!(held.output.position_error.norm() < 1e-15, "holds a: {:?}", held.output.position_error);
+    assert!(
+        held.output.position_error.norm() < 1e-15,
+        "holds a: {:?}",
+        held.output.position_error
+    );
     assert_eq!(c.counters().holds, 1);
     // The hold stays where it began, also when the platform sinks a little.
     let sunk = a + Vector3::repeat(1e-3);
@@ -116,7 +133,11 @@ fn setpoints_are_met_at_the_measurements_own_time() {
     }
     let cycle = c.measurement(0.0072, &measured(0.0025, a, None));
     let expected = Vector3::repeat(10.0 * 0.0025);
-    assert!((cycle.output.position_error - expected).norm() < 1e-12, "{:?}", cycle.output.position_error);
+    assert!(
+        (cycle.output.position_error - expected).norm() < 1e-12,
+        "{:?}",
+        cycle.output.position_error
+    );
 }
 
 #[test]
@@ -127,7 +148,10 @@ fn an_estop_gives_zero_torque_at_once_and_latches_until_reset_after_release() {
     assert!(c.estop(true), "latched now");
     assert!(!c.estop(true), "already latched");
     let cycle = c.measurement(0.001, &measured(0.001, a, None));
-    assert_eq!((cycle.torque, cycle.fault), (Vector3::zeros(), Some(Fault::EStop)));
+    assert_eq!(
+        (cycle.torque, cycle.fault),
+        (Vector3::zeros(), Some(Fault::EStop))
+    );
     assert_eq!(c.reset(), Err("e-stop is still active"));
     c.estop(false);
     let still = c.measurement(0.002, &measured(0.002, a, None));
@@ -135,7 +159,10 @@ fn an_estop_gives_zero_torque_at_once_and_latches_until_reset_after_release() {
     assert!(c.reset().is_ok());
     let after = c.measurement(0.003, &measured(0.003, a, None));
     assert_eq!(after.fault, None);
-    assert!(after.output.position_error.norm() < 1e-15, "holds the measured position after a reset");
+    assert!(
+        after.output.position_error.norm() < 1e-15,
+        "holds the measured position after a reset"
+    );
 }
 
 #[test]
@@ -151,7 +178,11 @@ fn torques_beyond_the_limit_are_saturated_and_counted() {
     );
     c.joint_setpoint(0.0, &target(0.0, far)).unwrap();
     let cycle = c.measurement(0.001, &measured(0.001, a, None));
-    assert!(cycle.torque.iter().all(|t| t.abs() <= 0.5 + 1e-15), "{:?}", cycle.torque);
+    assert!(
+        cycle.torque.iter().all(|t| t.abs() <= 0.5 + 1e-15),
+        "{:?}",
+        cycle.torque
+    );
     assert!(cycle.output.saturated.iter().any(|s| *s));
     assert_eq!(c.counters().saturated_cycles, 1);
 }
@@ -182,9 +213,17 @@ fn the_observer_estimates_a_chest_force_and_compensation_can_be_turned_off() {
             last = Some(c.measurement(t, &measured(t, a, Some(effort))));
         }
         let cycle = last.unwrap();
-        assert!((cycle.external_force - force).norm() < 1e-6, "{:?}", cycle.external_force);
+        assert!(
+            (cycle.external_force - force).norm() < 1e-6,
+            "{:?}",
+            cycle.external_force
+        );
         let carried = (cycle.torque - d.gravity).norm() > 1e-3;
-        assert_eq!(carried, expect_load, "compensation {compensation}: {:?}", cycle.torque);
+        assert_eq!(
+            carried, expect_load,
+            "compensation {compensation}: {:?}",
+            cycle.torque
+        );
     }
 }
 
@@ -197,8 +236,15 @@ fn a_screw_at_exactly_zero_torque_is_locked_and_the_observer_restarts() {
     c.measurement(0.001, &measured(0.001, a, Some(g * 2.0)));
     let loaded = c.measurement(0.002, &measured(0.002, a, Some(g * 2.0)));
     assert!(loaded.load.norm() > 0.0);
-    let locked = c.measurement(0.003, &measured(0.003, a, Some(Vector3::new(g.x, 0.0, g.z))));
-    assert_eq!(locked.load, Vector3::zeros(), "no estimate while a screw is locked");
+    let locked = c.measurement(
+        0.003,
+        &measured(0.003, a, Some(Vector3::new(g.x, 0.0, g.z))),
+    );
+    assert_eq!(
+        locked.load,
+        Vector3::zeros(),
+        "no estimate while a screw is locked"
+    );
     assert_eq!(locked.external_force, Vector3::zeros());
 }
 
@@ -206,9 +252,15 @@ fn a_screw_at_exactly_zero_torque_is_locked_and_the_observer_restarts() {
 fn joint_setpoints_beyond_the_prismatic_limit_or_not_finite_are_refused_and_counted() {
     let mut c = core();
     // ±S = 50 mm of nut travel is ±105 rad of screw angle at the 3 mm lead.
-    assert!(c.joint_setpoint(0.0, &target(0.0, Vector3::repeat(200.0))).is_err());
-    assert!(c.joint_setpoint(0.0, &target(0.0, Vector3::new(f64::NAN, 0.0, 0.0))).is_err());
-    assert!(c.joint_setpoint(0.0, &target(0.0, Vector3::repeat(100.0))).is_ok());
+    assert!(c
+        .joint_setpoint(0.0, &target(0.0, Vector3::repeat(200.0)))
+        .is_err());
+    assert!(c
+        .joint_setpoint(0.0, &target(0.0, Vector3::new(f64::NAN, 0.0, 0.0)))
+        .is_err());
+    assert!(c
+        .joint_setpoint(0.0, &target(0.0, Vector3::repeat(100.0)))
+        .is_ok());
     assert_eq!(c.counters().rejected_setpoints, 2);
 }
 

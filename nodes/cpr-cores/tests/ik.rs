@@ -32,18 +32,27 @@ fn a_refused_setpoint_holds_the_last_valid_position_at_rest() {
             panic!("held")
         };
         assert_eq!(held.angle, valid.angle, "the last valid position ({why})");
-        assert_eq!((held.rate, held.acceleration), (Vector3::zeros(), Vector3::zeros()));
+        assert_eq!(
+            (held.rate, held.acceleration),
+            (Vector3::zeros(), Vector3::zeros())
+        );
     }
     let c = ik.counters();
     assert_eq!((c.accepted, c.rejected), (1, 3));
-    assert!(matches!(c.last_rejection, Some(SetpointRejection::PrismaticLimit { .. })));
+    assert!(matches!(
+        c.last_rejection,
+        Some(SetpointRejection::PrismaticLimit { .. })
+    ));
 }
 
 #[test]
 fn before_any_valid_setpoint_nothing_is_published() {
     let mut ik = IkCore::new(RobotModel::prototype(), IkParams::default());
     let outcome = ik.task_setpoint(&setpoint(Vector3::new(0.0, 0.0, -0.5), Vector3::zeros()));
-    assert!(matches!(outcome, IkOutcome::Refused(SetpointRejection::Unreachable { .. })));
+    assert!(matches!(
+        outcome,
+        IkOutcome::Refused(SetpointRejection::Unreachable { .. })
+    ));
     assert!(outcome.motion().is_none());
 }
 
@@ -68,7 +77,9 @@ fn the_platform_position_is_the_forward_kinematics_of_the_screw_angles() {
     let mut ik = IkCore::new(model, IkParams::default());
     let p = Vector3::new(0.01, -0.02, -0.13);
     let angles = model.screw_angles(
-        &cpr_model::kinematics::inverse_kinematics(&model, &p).unwrap().nut_displacements,
+        &cpr_model::kinematics::inverse_kinematics(&model, &p)
+            .unwrap()
+            .nut_displacements,
     );
     assert!((ik.platform_position(&angles).unwrap() - p).norm() < 1e-12);
     assert!(ik.platform_position(&Vector3::repeat(1e4)).is_none());

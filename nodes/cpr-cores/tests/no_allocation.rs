@@ -36,7 +36,11 @@ fn the_controller_core_allocates_nothing_per_cycle() {
     let model = RobotModel::prototype();
     let mut c = ControllerCore::new(model, ControllerParams::default());
     let angle_at = |z: f64| {
-        model.screw_angles(&inverse_kinematics(&model, &Vector3::new(0.0, 0.0, z)).unwrap().nut_displacements)
+        model.screw_angles(
+            &inverse_kinematics(&model, &Vector3::new(0.0, 0.0, z))
+                .unwrap()
+                .nut_displacements,
+        )
     };
     let mut checksum = 0.0;
     let before = ALLOCATIONS.load(Ordering::SeqCst);

@@ -9,7 +9,8 @@ use nalgebra::Vector3;
 /// A core compressing from a start position, the loop closed (fault-free controller states)
 /// up to `t`; returns it and the time.
 fn compressing() -> (TrajectoryCore, f64) {
-    let mut core = TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
+    let mut core =
+        TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
     let start = Vector3::new(0.0, 0.0, -0.100);
     core.platform_position(0.0, start);
     let mut t = 0.0;
@@ -35,12 +36,19 @@ fn without_a_fault_free_controller_state_for_the_loop_timeout_compressions_stop_
         let step = core.step(t);
         if stopped_at.is_none() && core.driver().phase().name() == "STOPPED" {
             stopped_at = Some(t);
-            assert!(step.setpoint.is_none(), "no setpoints once the loop is lost");
+            assert!(
+                step.setpoint.is_none(),
+                "no setpoints once the loop is lost"
+            );
         }
         t += 0.001;
     }
     let stopped_at = stopped_at.expect("stopped");
-    assert!((stopped_at - lost_from - 0.5).abs() < 0.002, "after {:.3} s", stopped_at - lost_from);
+    assert!(
+        (stopped_at - lost_from - 0.5).abs() < 0.002,
+        "after {:.3} s",
+        stopped_at - lost_from
+    );
     // The loop comes back: still STOPPED, no setpoints, until reset.
     for _ in 0..500 {
         core.controller_state(t, 0.0, false);
@@ -62,7 +70,8 @@ fn setpoints_are_for_now_plus_the_lookahead_and_numbered() {
 
 #[test]
 fn the_status_comes_on_every_change_and_at_least_at_10_hz() {
-    let mut core = TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
+    let mut core =
+        TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
     core.platform_position(0.0, Vector3::new(0.0, 0.0, -0.1));
     let mut times = Vec::new();
     for k in 0..1000 {
@@ -74,15 +83,26 @@ fn the_status_comes_on_every_change_and_at_least_at_10_hz() {
             times.push(t);
         }
     }
-    assert!(times.iter().any(|t| (*t - 0.5).abs() < 1e-9), "the change to ADJUST at once");
+    assert!(
+        times.iter().any(|t| (*t - 0.5).abs() < 1e-9),
+        "the change to ADJUST at once"
+    );
     // Every 0.1 s, on the first tick at or after it (1 ms ticks here).
-    assert!(times.windows(2).all(|w| w[1] - w[0] <= 0.101 + 1e-9), "{times:?}");
-    assert!(times.len() <= 12, "not on every tick: {} {times:?}", times.len());
+    assert!(
+        times.windows(2).all(|w| w[1] - w[0] <= 0.101 + 1e-9),
+        "{times:?}"
+    );
+    assert!(
+        times.len() <= 12,
+        "not on every tick: {} {times:?}",
+        times.len()
+    );
 }
 
 #[test]
 fn rejected_teleop_input_is_counted_and_reported_at_most_once_a_second() {
-    let mut core = TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
+    let mut core =
+        TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
     core.platform_position(0.0, Vector3::new(0.0, 0.0, -0.12));
     let mut warnings = 0;
     for k in 0..3000 {
@@ -96,7 +116,9 @@ fn rejected_teleop_input_is_counted_and_reported_at_most_once_a_second() {
 #[test]
 fn a_depth_change_applies_through_the_parameters_and_a_refused_one_is_kept_out() {
     let (mut core, t) = compressing();
-    assert!(core.parameter(t, "depth", &ParamValue::Double(0.058)).is_ok());
+    assert!(core
+        .parameter(t, "depth", &ParamValue::Double(0.058))
+        .is_ok());
     assert_eq!(core.params().depth, 0.058);
     assert!(core.parameter(t, "nope", &ParamValue::Double(1.0)).is_err());
     assert!(core.parameter(t, "depth", &ParamValue::Bool(true)).is_err());

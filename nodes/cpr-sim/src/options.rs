@@ -66,6 +66,13 @@ pub enum ScriptedEvent {
     Kill { node: Node, at: f64 },
     /// An operator calls the supervisor's `~/reset` (and, accepted, its re-arm chain).
     Reset { at: f64 },
+    /// A line fault from then on (`KEY=VALUE` of the line's syntax), as `dct0040-sim`'s
+    /// control socket applies `fault SPEC` at run time.
+    Line {
+        item: &'static str,
+        value: f64,
+        at: f64,
+    },
 }
 
 impl ScriptedEvent {
@@ -74,7 +81,8 @@ impl ScriptedEvent {
             ScriptedEvent::Estop { at }
             | ScriptedEvent::EstopRelease { at }
             | ScriptedEvent::Kill { at, .. }
-            | ScriptedEvent::Reset { at } => at,
+            | ScriptedEvent::Reset { at }
+            | ScriptedEvent::Line { at, .. } => at,
         }
     }
 }
@@ -82,7 +90,9 @@ impl ScriptedEvent {
 /// Faults: the serial line's (the syntax of `dct0040-sim --fault`: `drop=P`, `corrupt=P`,
 /// `rx-drop=P`, `rx-corrupt=P`, `latency=DUR`, `stall=T`, `stall-for=DUR@T`,
 /// `disconnect=DUR@T`) and the stack's: `estop@T`, `estop-release@T`, `kill=NODE@T` (NODE:
-/// bridge, controller, ik, trajectory, supervisor), `reset@T`.
+/// bridge, controller, ik, trajectory, supervisor), `reset@T`, and line faults from a time on:
+/// `drop-from=P@T`, `corrupt-from=P@T`, `rx-drop-from=P@T`, `rx-corrupt-from=P@T`,
+/// `latency-from=DUR@T`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Faults {
     pub line: LineFaults,
@@ -101,6 +111,27 @@ impl Faults {
                 self.events.push(ScriptedEvent::EstopRelease { at: at(t)? });
             } else if let Some(t) = item.strip_prefix("reset@") {
                 self.events.push(ScriptedEvent::Reset { at: at(t)? });
+            } else if let Some((key, rest)) =
+                ["drop", "corrupt", "rx-drop", "rx-corrupt", "latency"]
+                    .iter()
+                    .find_map(|k| item.strip_prefix(&format!("{k}-from=")).map(|r| (*k, r)))
+            {
+                let (value, t) = rest
+                    .split_once('@')
+                    .ok_or_else(|| format!("{item}: expected {key}-from=VALUE@T"))?;
+                let value = if key == "latency" {
+                    parse_duration(value).map_err(|e| format!("{item}: {e}"))?
+                } else {
+                    match value.parse::<f64>() {
+                        Ok(p) if (0.0..=1.0).contains(&p) => p,
+                        _ => return Err(format!("{item}: {value} is not a fraction in 0..=1")),
+                    }
+                };
+                self.events.push(ScriptedEvent::Line {
+                    item: key,
+                    value,
+                    at: at(t)?,
+                });
             } else if let Some(rest) = item.strip_prefix("kill=") {
                 let (label, t) = rest
                     .split_once('@')

@@ -680,6 +680,16 @@ impl World {
                         self.killed.push(node);
                     }
                 }
+                ScriptedEvent::Line { item, value, .. } => {
+                    let line = &mut self.options.faults.line;
+                    match item {
+                        "drop" => line.tx_drop = value,
+                        "corrupt" => line.tx_corrupt = value,
+                        "rx-drop" => line.rx_drop = value,
+                        "rx-corrupt" => line.rx_corrupt = value,
+                        _ => line.latency_s = value,
+                    }
+                }
                 ScriptedEvent::Reset { .. } => {
                     if self.alive(Node::Supervisor) {
                         match self.supervisor.reset(now) {

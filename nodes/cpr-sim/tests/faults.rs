@@ -120,6 +120,34 @@ fn a_stalled_serial_line_leaves_zero_torque_and_no_resumption() {
 }
 
 #[test]
+fn a_corrupted_serial_line_leaves_zero_torque_and_no_resumption() {
+    // From the fault on, half the bytes both ways get a bit flipped: CRC errors, no valid
+    // replies, no valid commands for the drive, its watchdog.
+    let trace = row(
+        "serial line corrupted",
+        &["corrupt-from=0.5@6s,rx-corrupt-from=0.5@6s"],
+        true,
+        0.025,
+        10e-3,
+    );
+    no_resumption("serial line corrupted", &trace);
+}
+
+#[test]
+fn delayed_serial_replies_leave_zero_torque_and_no_resumption() {
+    // Replies 50 ms late: each exchange times out (2 ms), no joint states, the controller's
+    // commands go stale at the bridge, which sends zero torque.
+    let trace = row(
+        "serial replies delayed 50 ms",
+        &["latency-from=50ms@6s"],
+        true,
+        0.025,
+        10e-3,
+    );
+    no_resumption("serial replies delayed", &trace);
+}
+
+#[test]
 fn the_same_options_give_the_same_run() {
     let a = run("cpr", 5.0, &["drop=0.001,corrupt=0.001"], None);
     let b = run("cpr", 5.0, &["drop=0.001,corrupt=0.001"], None);

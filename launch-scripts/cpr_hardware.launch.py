@@ -47,6 +47,6 @@ def generate_launch_description():
         node("cpr-ik", *ros_args),
         node("cpr-controller", *ros_args),
         node("cpr-trajectory", *ros_args, "-p", "mode:=idle"),
-        # Safety supervisor (issue 7): trips the latched /cpr/estop on any limit.
+        # Safety supervisor: trips the latched /cpr/estop on any limit.
         node("cpr-supervisor", *ros_args),
     ])

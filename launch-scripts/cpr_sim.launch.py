@@ -68,7 +68,7 @@ def generate_launch_description():
         ]),
         TimerAction(period=3.0, actions=[
             node("cpr-trajectory", *ros_args, "-p", ["mode:=", mode], "-p", "auto_start:=true"),
-            # Safety supervisor (issue 7): trips the latched /cpr/estop on any limit.
+            # Safety supervisor: trips the latched /cpr/estop on any limit.
             node("cpr-supervisor", *ros_args),
         ]),
     ])

@@ -31,7 +31,7 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "mode:=idle"]
     ready: {log: " up", timeout: 15}
-  # Safety supervisor (issue 7): liveness, limits, /diagnostics → latched /cpr/estop.
+  # Safety supervisor: liveness, limits, /diagnostics → latched /cpr/estop.
   - name: supervisor
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]

@@ -39,7 +39,7 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${params}", -p, "mode:=${trajectory_mode}", -p, "auto_start:=${auto_start}"]
     ready: {log: " up", timeout: 15}
-  # Safety supervisor (issue 7): liveness, limits, /diagnostics → latched /cpr/estop.
+  # Safety supervisor: liveness, limits, /diagnostics → latched /cpr/estop.
   - name: supervisor
     executable: cpr-supervisor
     args: [--ros-args, --params-file, "${params}"]

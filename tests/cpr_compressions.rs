@@ -115,8 +115,8 @@ fn start_height(samples: &[(f64, f64)]) -> f64 {
 
 fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64) {
     assert!(strokes.len() >= 30, "only {} strokes", strokes.len());
-    // The first strokes after the start settle the load compensation: judge from the 5th on.
-    let judged = &strokes[4..];
+    // Every stroke is judged, the first one included.
+    let judged = strokes;
     let intervals: Vec<f64> = judged
         .windows(2)
         .map(|w| w[1].bottom_time - w[0].bottom_time)
@@ -148,10 +148,11 @@ fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64) {
         "a stroke {:.2} mm deep: {listed}",
         deepest * 1e3
     );
-    // Within ±1 mm stroke by stroke (seen: worst 0.16–0.20 mm), but for a stroke where a
-    // stall of this virtual machine longer than the bridge's 10-cycle limit zeroed the torque
-    // (the screws then lock and the stroke falls short; stalls of 22 ms are seen even idle,
-    // README "Performance"): at most 2 strokes of a run.
+    // Within ±1 mm stroke by stroke, but for a stroke where a stall of this virtual machine
+    // longer than the bridge's 10-cycle limit zeroed the torque (the screws then lock and the
+    // stroke falls short; stalls of 22 ms are seen even idle, PERFORMANCE.md): at most 2
+    // strokes of a run, and each of those still at least 45 mm deep (8 mm short at most; the
+    // lock-step tests, nodes/cpr-sim/tests/compressions.rs, hold every stroke to ±1 mm).
     let within = depths
         .iter()
         .filter(|d| (*d - expected_depth).abs() <= 1e-3)
@@ -162,6 +163,13 @@ fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64) {
         depths.len(),
         worst_depth * 1e3
     );
+    let shallowest = depths.iter().fold(f64::INFINITY, |m, d| m.min(*d));
+    assert!(
+        shallowest >= expected_depth - 8e-3,
+        "a stroke only {:.2} mm deep: {listed}",
+        shallowest * 1e3
+    );
+    eprintln!("depths (mm): {listed}");
 }
 
 #[test]

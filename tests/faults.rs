@@ -1,4 +1,4 @@
-//! The fault matrix (issue 7, DESIGN.md §9) on the simulator: the whole stack (simulator,
+//! The fault matrix (README.md; the safe state of ARCHITECTURE.md §3) on the simulator: the whole stack (simulator,
 //! bridge, IK, controller, trajectory) in a private network namespace, compressing against
 //! the simulated chest as `cpr-launch sim --mode cpr` does, and one fault per row.
 //!

@@ -1,4 +1,4 @@
-//! The recorder (issue 6) against the running stack, each test in its own network namespace:
+//! The recorder against the running stack, each test in its own network namespace:
 //! a bag of the stack read back with rosbag2-mcap and decoded with cpr-msgs (and by the
 //! Python `mcap` reader), kill -9 and recovery, a full disk, replay with `cpr-bag play`
 //! (which runs `cpr-play`; with `--clock`, the bag's time on /clock), and

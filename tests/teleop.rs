@@ -204,11 +204,8 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         "{states:?}"
     );
 
-    // Released by someone else (false on /cpr/estop, as the supervisor's ~/reset does) and
-    // the trajectory reset: the tool withdraws its own latched true, so a late joiner of
-    // /cpr/estop (here a fresh probe, after the releasing publisher has gone) ends on false.
-    // (RustDDS may replay the writer's older true first: its writer history is trimmed to
-    // the depth only every few seconds.)
+    // Someone else's false does not release it: the e-stop stays asserted while any
+    // publisher's latest value is true.
     let _ = stack.probe(
         &[
             "pub",
@@ -220,6 +217,25 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         ],
         Duration::from_secs(5),
     );
+    let refused = stack.probe(
+        &[
+            "call",
+            "/cpr/reset",
+            "std_srvs/srv/Trigger",
+            "--timeout",
+            "8",
+        ],
+        Duration::from_secs(8),
+    );
+    assert!(
+        refused.first().is_some_and(|r| r["success"] == false
+            && r["message"].as_str().is_some_and(|m| m.contains("e-stop"))),
+        "reset while the tool's e-stop stands: {refused:?}"
+    );
+    // The tool withdraws its own (E), then the trajectory's reset is accepted, and a late
+    // joiner of /cpr/estop (a fresh probe) ends on false.
+    teleop.keys("E");
+    std::thread::sleep(Duration::from_millis(500));
     let reset = stack.probe(
         &[
             "call",
@@ -247,7 +263,7 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     assert!(out.contains("z  -1"), "{out}");
     assert!(out.contains("IDLE") || out.contains("STOPPED"), "{out}");
     assert!(out.contains("E-STOP"), "{out}");
-    assert!(out.contains("this tool's e-stop withdrawn"), "{out}");
+    assert!(out.contains("this tool's E-STOP withdrawn"), "{out}");
     // Refused cleanly without a terminal or a pipe.
     let mut closed = stack.ns.command(binary("cpr-teleop"));
     closed.stdin(Stdio::null());

@@ -1,4 +1,4 @@
-//! Two hosts (DESIGN.md §10): the simulator and the bridge in one network namespace, IK,
+//! Two hosts (ARCHITECTURE.md §9): the simulator and the bridge in one network namespace, IK,
 //! controller and trajectory in another, joined by a veth pair; the control loop (joint
 //! states → controller → effort commands) runs across it. Taking the link down during
 //! compressions ends in the safe state (see tests/faults.rs: zero torque on all screws

@@ -210,7 +210,7 @@ impl Stack {
         Stack::start_on(label, sim_args, extra, false)
     }
 
-    /// As [`Stack::start`], but on two "hosts" (DESIGN.md §10): the simulator and the bridge
+    /// As [`Stack::start`], but on two "hosts" (ARCHITECTURE.md §9): the simulator and the bridge
     /// in the namespace [`Stack::drive_host`], IK and controller (and whatever is started
     /// later, probes included) in [`Stack::ns`]; the two are joined by a veth pair
     /// (drive host 10.231.0.1, node host 10.231.0.2), which [`Stack::set_link`] takes down and up.

@@ -1,4 +1,4 @@
-//! The command line of `cpr-design` (DESIGN.md §6). Bad input gives one line on stderr naming
+//! The command line of `cpr-design` (ARCHITECTURE.md §7). Bad input gives one line on stderr naming
 //! the argument, file or key, and exit code 2.
 
 use crate::design::{Design, Evaluation};

@@ -1,4 +1,4 @@
-//! The binary end to end: JSON contracts (DESIGN.md §6) and bad input (exit 2, one line).
+//! The binary end to end: JSON contracts (ARCHITECTURE.md §7) and bad input (exit 2, one line).
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -26,8 +26,11 @@
 //! describes a transmission whose efficiency is k / r = p / (π μ_c d_s) (64 % for Table II).
 
 use crate::error::ModelError;
-use crate::jacobian::{velocity_jacobian, velocity_jacobian_derivative};
+use crate::jacobian::{
+    velocity_jacobian, velocity_jacobian_derivative, velocity_jacobian_derivative_along,
+};
 use crate::kinematics::{forward_kinematics_from_screw_angles, Configuration};
+use crate::linalg::inverse3;
 use crate::model::RobotModel;
 use nalgebra::{Matrix3, Vector3};
 
@@ -75,6 +78,7 @@ impl JointSpaceDynamics {
 }
 
 /// Computes M, c and G at a configuration with the given screw rates θ̇.
+#[inline]
 pub fn dynamics_at(
     model: &RobotModel,
     configuration: &Configuration,
@@ -86,18 +90,20 @@ pub fn dynamics_at(
         });
     }
     let j = velocity_jacobian(model, configuration)?;
-    let j_inv = j.try_inverse().ok_or(ModelError::Singular)?;
+    let j_inv = inverse3(&j).ok_or(ModelError::Singular)?;
     let k = model.nut_travel_per_radian;
     let r = model.torque_per_nut_force;
     let (ms, mp) = (model.nut_equivalent_mass, model.platform_equivalent_mass);
     let g = model.params.dynamics.gravity;
-    let sin_alpha = model.params.geometry.rail_angle.sin();
+    // sin α is the z component of every rail direction (d_i0 = (cos α u_i, sin α)).
+    let sin_alpha = model.limbs[0].rail_direction.z;
 
     let platform_velocity = j_inv * (screw_rates * k);
     let jdot = velocity_jacobian_derivative(model, configuration, &j, &platform_velocity);
     let j_inv_t = j_inv.transpose();
-    let mass_q = Matrix3::identity() * ms + j_inv_t * j_inv * mp;
-    let coriolis_q = -(j_inv_t * j_inv * jdot * j_inv) * mp;
+    let j_inv_t_j_inv = j_inv_t * j_inv;
+    let mass_q = Matrix3::identity() * ms + j_inv_t_j_inv * mp;
+    let coriolis_q = -(j_inv_t_j_inv * jdot * j_inv) * mp;
     let gravity_q = Vector3::repeat(ms * g * sin_alpha) + j_inv_t * Vector3::new(0.0, 0.0, mp * g);
     Ok(JointSpaceDynamics {
         mass: mass_q * (r * k),
@@ -110,7 +116,63 @@ pub fn dynamics_at(
     })
 }
 
+/// What forward dynamics needs at one state, θ̈ = M⁻¹ (τ − c θ̇ − G) (eq 23–26), without the
+/// matrices only inverse dynamics reads: c θ̇ comes as one vector, −r m̂_p J⁻ᵀ J⁻¹ (J̇ ṗ), from
+/// J⁻¹ θ̇ = ṗ / k, which spares forming J̇ and c (the simulator evaluates this 80 000 times a
+/// simulated second). Equal to [`dynamics_at`]'s terms (tested).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForwardTerms {
+    /// M(θ), N·m·s²/rad.
+    pub mass: Matrix3<f64>,
+    /// c(θ, θ̇) θ̇ + G(θ), N·m.
+    pub bias: Vector3<f64>,
+    /// FK of θ.
+    pub configuration: Configuration,
+    /// ṗ = J⁻¹ k θ̇, m/s.
+    pub platform_velocity: Vector3<f64>,
+    /// J⁻¹ (ṗ = J⁻¹ ḋ).
+    pub jacobian_inverse: Matrix3<f64>,
+}
+
+/// [`ForwardTerms`] at screw angles θ and rates θ̇.
+#[inline]
+pub fn forward_terms(
+    model: &RobotModel,
+    screw_angles: &Vector3<f64>,
+    screw_rates: &Vector3<f64>,
+) -> Result<ForwardTerms, ModelError> {
+    if !screw_rates.iter().all(|c| c.is_finite()) {
+        return Err(ModelError::NonFiniteInput {
+            what: "screw rates",
+        });
+    }
+    let configuration = forward_kinematics_from_screw_angles(model, screw_angles)?;
+    let j = velocity_jacobian(model, &configuration)?;
+    let j_inv = inverse3(&j).ok_or(ModelError::Singular)?;
+    let k = model.nut_travel_per_radian;
+    let r = model.torque_per_nut_force;
+    let (ms, mp) = (model.nut_equivalent_mass, model.platform_equivalent_mass);
+    let g = model.params.dynamics.gravity;
+    let sin_alpha = model.limbs[0].rail_direction.z;
+    let platform_velocity = j_inv * (screw_rates * k);
+    let jdot_v = velocity_jacobian_derivative_along(model, &configuration, &j, &platform_velocity);
+    let j_inv_t = j_inv.transpose();
+    let j_inv_t_j_inv = j_inv_t * j_inv;
+    let mass = (Matrix3::identity() * ms + j_inv_t_j_inv * mp) * (r * k);
+    let coriolis_rates = -(j_inv_t_j_inv * jdot_v) * (mp * r);
+    let gravity =
+        (Vector3::repeat(ms * g * sin_alpha) + j_inv_t * Vector3::new(0.0, 0.0, mp * g)) * r;
+    Ok(ForwardTerms {
+        mass,
+        bias: coriolis_rates + gravity,
+        configuration,
+        platform_velocity,
+        jacobian_inverse: j_inv,
+    })
+}
+
 /// M, c, G at screw angles θ (forward kinematics first).
+#[inline]
 pub fn dynamics_at_screw_state(
     model: &RobotModel,
     screw_angles: &Vector3<f64>,
@@ -149,7 +211,7 @@ pub fn kinetic_energy(
 /// Potential energy m̂_s g sin α Σ d_i + m̂_p g p_z (J), zero at d = 0, z = 0.
 pub fn potential_energy(model: &RobotModel, configuration: &Configuration) -> f64 {
     let g = model.params.dynamics.gravity;
-    let sin_alpha = model.params.geometry.rail_angle.sin();
+    let sin_alpha = model.limbs[0].rail_direction.z;
     model.nut_equivalent_mass * g * sin_alpha * configuration.nut_displacements.sum()
         + model.platform_equivalent_mass * g * configuration.platform_position.z
 }

@@ -19,6 +19,7 @@ pub fn leg_direction_matrix(configuration: &Configuration) -> Matrix3<f64> {
 /// J = J_q⁻¹ J_x: ḋ = J ṗ (eq 5). Row i is l_i0ᵀ / (l_i0 · d_i0).
 ///
 /// Fails with [`ModelError::Singular`] at an inverse singularity (some l_i0 ⟂ d_i0).
+#[inline]
 pub fn velocity_jacobian(
     model: &RobotModel,
     configuration: &Configuration,
@@ -30,7 +31,7 @@ pub fn velocity_jacobian(
     let mut j = leg_direction_matrix(configuration);
     for i in 0..3 {
         let mut row = j.row_mut(i);
-        row /= jq[i];
+        row *= 1.0 / jq[i];
     }
     Ok(j)
 }
@@ -40,6 +41,7 @@ pub fn velocity_jacobian(
 /// With l̇_i0 = (ṗ − ḋ_i d_i0) / l and ḋ_i = J_i ṗ, row i of J is l_i0ᵀ / (l_i0·d_i0), so
 /// d/dt row_i = l̇_i0ᵀ / (l_i0·d_i0) − l_i0ᵀ (l̇_i0·d_i0) / (l_i0·d_i0)².
 /// Needed for the Coriolis term of eq 25 and for θ̈_d = (J p̈ + J̇ ṗ) / k.
+#[inline]
 pub fn velocity_jacobian_derivative(
     model: &RobotModel,
     configuration: &Configuration,
@@ -58,6 +60,28 @@ pub fn velocity_jacobian_derivative(
         jdot.set_row(i, &row.transpose());
     }
     jdot
+}
+
+/// J̇ ṗ along the same ṗ, as a vector: row i of [`velocity_jacobian_derivative`] times ṗ,
+/// without forming the matrix.
+#[inline]
+pub fn velocity_jacobian_derivative_along(
+    model: &RobotModel,
+    configuration: &Configuration,
+    jacobian: &Matrix3<f64>,
+    platform_velocity: &Vector3<f64>,
+) -> Vector3<f64> {
+    let inv_l = 1.0 / model.params.geometry.leg_length;
+    let nut_rates = jacobian * platform_velocity;
+    Vector3::from_fn(|i, _| {
+        let d0 = model.limbs[i].rail_direction;
+        let leg = configuration.leg_directions[i];
+        let leg_rate = (platform_velocity - nut_rates[i] * d0) * inv_l;
+        let inv_c = 1.0 / leg.dot(&d0);
+        inv_c
+            * (leg_rate.dot(platform_velocity)
+                - leg.dot(platform_velocity) * leg_rate.dot(&d0) * inv_c)
+    })
 }
 
 /// Joint-space motion of the screws for a platform motion: (θ, θ̇, θ̈) from (p, ṗ, p̈):

@@ -1,7 +1,7 @@
 //! Inverse kinematics (eq 1–2, closed form) and forward kinematics (intersection of three
 //! spheres, closed form).
 //!
-//! Assembly mode (DESIGN.md §4): the platform hangs below the nuts. In IK this is the root of
+//! Assembly mode (ARCHITECTURE.md §4): the platform hangs below the nuts. In IK this is the root of
 //! eq 1 with l_i0 · d_i0 < 0 (the leg points away from the up-rail direction; d = 0 at home);
 //! in FK it is the lower of the two sphere intersections.
 
@@ -21,8 +21,10 @@ pub struct Configuration {
     pub leg_directions: [Vector3<f64>; 3],
 }
 
+#[inline]
 fn finite3(v: &Vector3<f64>) -> bool {
-    v.iter().all(|c| c.is_finite())
+    // x · 0 is 0 for every finite x and NaN for ±∞ and NaN: one test for all three.
+    (v.x * 0.0 + v.y * 0.0 + v.z * 0.0) == 0.0
 }
 
 /// Inverse kinematics: platform position → configuration (eq 1).
@@ -75,6 +77,7 @@ pub fn screw_angles_at(
 /// symmetric nut positions), P is found as the circumcentre O_c of triangle Q_0 Q_1 Q_2 plus
 /// h·n along the triangle's normal, h = √(l² − r_c²): this only divides by |u × v|², which is
 /// zero only if the Q_i are collinear (impossible while every nut stays outside the axis).
+#[inline]
 pub fn forward_kinematics(
     model: &RobotModel,
     nut_displacements: &Vector3<f64>,
@@ -110,7 +113,8 @@ pub fn forward_kinematics(
         normal = -normal;
     }
     let p = q0 + to_circumcentre + h2.sqrt() * normal;
-    let leg_directions = [q0, q1, q2].map(|q| (p - q) / l);
+    let inv_l = 1.0 / l;
+    let leg_directions = [q0, q1, q2].map(|q| (p - q) * inv_l);
     Ok(Configuration {
         platform_position: p,
         nut_displacements: *nut_displacements,
@@ -119,6 +123,7 @@ pub fn forward_kinematics(
 }
 
 /// Forward kinematics from screw angles (eq 2 then the sphere intersection).
+#[inline]
 pub fn forward_kinematics_from_screw_angles(
     model: &RobotModel,
     screw_angles: &Vector3<f64>,

@@ -27,6 +27,7 @@ pub mod feasibility;
 pub mod jacobian;
 pub mod kinematics;
 pub mod limits;
+pub mod linalg;
 pub mod model;
 pub mod motion;
 pub mod params;

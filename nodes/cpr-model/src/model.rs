@@ -8,7 +8,7 @@ use crate::params::{Geometry, RobotParams};
 use nalgebra::Vector3;
 use std::f64::consts::PI;
 
-/// Constant vectors of limb i (i = 0, 1, 2 at azimuth 2πi/3), DESIGN.md §4.
+/// Constant vectors of limb i (i = 0, 1, 2 at azimuth 2πi/3), ARCHITECTURE.md §4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimbGeometry {
     /// A_i = a·u_i: where the rail crosses the base plane z = 0.

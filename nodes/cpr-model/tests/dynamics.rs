@@ -147,3 +147,31 @@ fn holding_torque_at_home_carries_the_weight() {
         d.gravity
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// The simulator's forward terms (c θ̇ as one vector) are eq 23–26 as `dynamics_at`
+    /// gives them: the same M, the same c θ̇ + G, the same FK and ṗ.
+    #[test]
+    fn forward_terms_equal_the_full_dynamics(
+        p in reachable_point(),
+        rates in prop::array::uniform3(-300.0f64..300.0),
+    ) {
+        let model = prototype();
+        let theta = model.screw_angles(&inverse_kinematics(model, &p).unwrap().nut_displacements);
+        let rates = Vector3::from(rates);
+        let full = dynamics_at(
+            model,
+            &forward_kinematics_from_screw_angles(model, &theta).unwrap(),
+            &rates,
+        )
+        .unwrap();
+        let lean = cpr_model::dynamics::forward_terms(model, &theta, &rates).unwrap();
+        let bias = full.coriolis * rates + full.gravity;
+        prop_assert!((lean.mass - full.mass).norm() <= 1e-12 * full.mass.norm());
+        prop_assert!((lean.bias - bias).norm() <= 1e-9 * (1.0 + bias.norm()), "{} vs {}", lean.bias, bias);
+        prop_assert!((lean.platform_velocity - full.platform_velocity).norm() <= 1e-12);
+        prop_assert!((lean.configuration.platform_position - full.configuration.platform_position).norm() == 0.0);
+    }
+}

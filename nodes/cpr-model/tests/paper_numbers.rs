@@ -1,4 +1,4 @@
-//! The numbers the paper reports for its prototype (DESIGN.md §4 table).
+//! The numbers the paper reports for its prototype (Tables I and II, the workspace of Section III).
 
 use cpr_model::params::PARAMETER_NAMES;
 use cpr_model::workspace::{

@@ -1,5 +1,5 @@
 //! `cpr-recorder [--ros-args -p output:=DIR -p include:="[/cpr/**]" ...]`: records the CPR
-//! topics to a rosbag2 MCAP bag until SIGINT/SIGTERM (see the crate docs and DESIGN.md §3).
+//! topics to a rosbag2 MCAP bag until SIGINT/SIGTERM (see the crate docs and ARCHITECTURE.md §1).
 //! Bad parameters or an output directory that cannot be created: one line, exit 2.
 //! A bag that could not be completed (e.g. the disk filled up): exit 1.
 

@@ -1,4 +1,4 @@
-//! The recorder node: readers for every matching topic (the DESIGN.md §5 topics from the
+//! The recorder node: readers for every matching topic (the topics of ARCHITECTURE.md §1 from the
 //! start, topics of known types as they are discovered), QoS taken from the publishers
 //! (latched topics reliable and transient local, so the latched value is recorded), deep
 //! reader history so 1 kHz best-effort streams are not thinned, and the bag written by its

@@ -1,5 +1,5 @@
 //! What can be recorded: the message types this build knows (name and `ros2msg`
-//! definition), the topics of DESIGN.md §5 with their QoS, include/exclude patterns, and
+//! definition), the topics of ARCHITECTURE.md §1 with their QoS, include/exclude patterns, and
 //! the QoS text rosbag2 stores as `offered_qos_profiles`.
 
 use cpr_msgs::RosMessage;
@@ -142,7 +142,7 @@ pub fn find_type<'a>(types: &'a [KnownType], name: &str) -> Option<&'a KnownType
         .find(|t| t.ros_name == name || t.dds_name == name)
 }
 
-/// The topics of DESIGN.md §5: name, ROS type and the QoS their publishers offer.
+/// The topics of ARCHITECTURE.md §1: name, ROS type and the QoS their publishers offer.
 pub fn design_topics() -> Vec<(&'static str, &'static str, TopicQos)> {
     use cpr_msgs::*;
     let t = |name, ros: &'static str, role| (name, ros, TopicQos::of_role(role));

@@ -1,4 +1,4 @@
-//! ROS 2 plumbing shared by every CPR node (issue 3): the DDS context from the ROS
+//! ROS 2 plumbing shared by every CPR node: the DDS context from the ROS
 //! environment (`ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
 //! `--ros-args` and parameter files (through `cpr-params`), declared parameters served by
 //! the ROS 2 parameter services, named QoS profiles, logging to stderr and /rosout, and

@@ -22,7 +22,7 @@ pub async fn shutdown_signal() {
     }
 }
 
-/// Exit code for bad input (arguments, files, parameters), as DESIGN.md §6 fixes.
+/// Exit code for bad input (arguments, files, parameters), ARCHITECTURE.md §7.
 pub const EXIT_BAD_INPUT: i32 = 2;
 
 /// Prints `program: error` as one line on stderr and exits with code 2.

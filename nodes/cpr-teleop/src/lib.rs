@@ -119,6 +119,8 @@ pub enum Action {
     /// Pause while compressing, resume while paused.
     PauseResume,
     EStop,
+    /// Withdraw this tool's own e-stop (publish false); the nodes stay latched until reset.
+    ReleaseEStop,
     Quit,
 }
 
@@ -142,7 +144,8 @@ pub fn action_for(key: Key) -> Option<Action> {
         Key::Char('p') => PauseResume,
         Key::Char('x') => Call(Service::Stop),
         Key::Char('n') => Call(Service::Reset),
-        Key::Char('e') | Key::Char('E') => EStop,
+        Key::Char('e') => EStop,
+        Key::Char('E') => ReleaseEStop,
         Key::Char('q') | Key::Char('\u{3}') | Key::Char('\u{4}') => Quit,
         _ => return None,
     })
@@ -154,7 +157,7 @@ cpr-teleop: jog the CPR platform (trajectory in IDLE or ADJUST)
   d/a or →/←   ±x        w/s or ↑/↓   ±y        r/f or PgUp/PgDn   up/down (z)
   + / -        speed up / down          space or k   stop
   j adjust   l lock start position   g start compressions   p pause/resume
-  x stop (retract)   n reset   e E-STOP   q quit
+  x stop (retract)   n reset   e E-STOP   E withdraw this tool's E-STOP   q quit
   (hold a key: motion stops when no key came for the key timeout)";
 
 /// Jog settings.
@@ -366,6 +369,7 @@ mod tests {
             Some(Action::Call(Service::Start))
         );
         assert_eq!(action_for(Key::Char('e')), Some(Action::EStop));
+        assert_eq!(action_for(Key::Char('E')), Some(Action::ReleaseEStop));
         assert_eq!(action_for(Key::Char('\u{3}')), Some(Action::Quit));
         assert_eq!(action_for(Key::Char('z')), None);
         assert_eq!(pause_or_resume("ACTIVE"), Some(Service::Pause));

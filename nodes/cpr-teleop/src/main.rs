@@ -2,7 +2,8 @@
 //! Keys jog the platform on /cpr/teleop/cmd_vel (geometry_msgs/Twist, m/s) at a steady rate
 //! while a motion key is held (key repeat), and stop (one zero, then nothing) on a stop key
 //! or when no key came for `key_timeout`; others call the trajectory's services (adjust,
-//! lock_start, start, pause/resume, stop, reset) or publish /cpr/estop true. A status line
+//! lock_start, start, pause/resume, stop, reset) or publish /cpr/estop true (`e`) and withdraw
+//! that again (`E`). A status line
 //! shows the platform position (FK, mm) and the phase.
 //!
 //! Reads keys from a terminal (raw, no echo; restored on exit, panic, SIGINT/SIGTERM) or
@@ -267,8 +268,6 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     let mut position: Option<[f64; 3]> = None;
     let mut phase = String::new();
     let mut estop_sent = false;
-    // The stack has shown this tool's e-stop (status.estop true) since it was sent.
-    let mut estop_seen = false;
     let mut status_estop = false;
     let mut message = String::from("ready");
     let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / rate));
@@ -302,8 +301,14 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                             jogger.halt();
                             let _ = estop.publish(Bool { data: true });
                             estop_sent = true;
-                            estop_seen = false;
                             message = "E-STOP published on /cpr/estop".into();
+                        }
+                        Action::ReleaseEStop => {
+                            // Only this tool's vote: the e-stop stays asserted while any other
+                            // publisher says true, and the nodes stay latched until reset.
+                            let _ = estop.publish(Bool { data: false });
+                            estop_sent = false;
+                            message = "this tool's E-STOP withdrawn; the stack stays stopped until reset".into();
                         }
                         Action::Quit => quit = true,
                         Action::Call(_) | Action::PauseResume => {
@@ -341,17 +346,6 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                 if let Ok((s, _)) = received {
                     phase = s.phase;
                     status_estop = s.estop;
-                    // Once the stack has been reset out of this tool's e-stop (by the
-                    // supervisor's ~/reset and the trajectory's reset), withdraw it: the
-                    // latched true would otherwise reach every late joiner of /cpr/estop.
-                    if estop_sent && s.estop {
-                        estop_seen = true;
-                    } else if estop_sent && estop_seen {
-                        let _ = estop.publish(Bool { data: false });
-                        estop_sent = false;
-                        estop_seen = false;
-                        message = "e-stop reset by the stack: this tool's e-stop withdrawn".into();
-                    }
                 }
             }
             Some(change) = changes.recv() => {

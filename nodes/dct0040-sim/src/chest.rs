@@ -1,4 +1,4 @@
-//! Human-chest contact (DESIGN.md §8, after Tsitlik 1983).
+//! Human-chest contact (ARCHITECTURE.md §8, after Tsitlik 1983).
 //!
 //! With D the depth of the platform centre below the contact height z_c (cpr_base frame,
 //! D = z_c − p_z, positive in contact) and Ḋ = −ṗ_z its rate:

@@ -60,7 +60,7 @@
 
 use crate::chest::ChestModel;
 use cpr_model::dynamics::{
-    dynamics_at_screw_state, kinetic_energy, potential_energy, JointSpaceDynamics,
+    dynamics_at_screw_state, forward_terms, kinetic_energy, potential_energy, ForwardTerms,
 };
 use cpr_model::{ModelError, RobotModel, RobotParams};
 use nalgebra::{Matrix3, Vector3};
@@ -275,7 +275,7 @@ struct Derivative {
 }
 
 /// The model terms at one plant state (θ, θ̇).
-type CachedDynamics = (Vector3<f64>, Vector3<f64>, JointSpaceDynamics);
+type CachedDynamics = (Vector3<f64>, Vector3<f64>, ForwardTerms);
 
 /// The simulated robot behind the drive.
 #[derive(Debug, Clone)]
@@ -294,7 +294,7 @@ pub struct Plant {
     last: Option<Derivative>,
     /// M, c, G, J at the state after the last step (θ, θ̇): the first RK4 stage of the next
     /// step and the queries between steps use them instead of evaluating them again.
-    current: std::cell::Cell<Option<CachedDynamics>>,
+    current: Option<CachedDynamics>,
 }
 
 fn solve_reduced(
@@ -317,7 +317,7 @@ fn solve_reduced(
     }
     // Symmetric positive definite 3×3: the closed-form inverse is exact enough and several
     // times cheaper than a general factorisation; a failed one falls back to Cholesky.
-    if let Some(inverse) = m.try_inverse() {
+    if let Some(inverse) = cpr_model::linalg::inverse3(&m) {
         let x = inverse * b;
         if x.iter().all(|c| c.is_finite()) {
             return Ok(x);
@@ -346,7 +346,7 @@ impl Plant {
             works: Works::default(),
             fault: None,
             last: None,
-            current: std::cell::Cell::new(None),
+            current: None,
         };
         plant.update_locks();
         Ok(plant)
@@ -444,13 +444,13 @@ impl Plant {
         &self,
         angles: &Vector3<f64>,
         rates: &Vector3<f64>,
-    ) -> Result<JointSpaceDynamics, ModelError> {
-        if let Some((a, r, d)) = self.current.get() {
-            if a == *angles && r == *rates {
-                return Ok(d);
+    ) -> Result<ForwardTerms, ModelError> {
+        if let Some((a, r, d)) = &self.current {
+            if a == angles && r == rates {
+                return Ok(*d);
             }
         }
-        dynamics_at_screw_state(&self.model, angles, rates)
+        forward_terms(&self.model, angles, rates)
     }
 
     /// Platform position from FK of the plant's screw angles, m (cpr_base).
@@ -560,7 +560,7 @@ impl Plant {
             _ => (0.0, Vector3::zeros(), 0.0),
         };
         let friction = self.friction(&rates);
-        let rhs = self.torque - friction + chest_torque - d.coriolis * rates - d.gravity;
+        let rhs = self.torque - friction + chest_torque - d.bias;
         let acceleration = solve_reduced(&d.mass, &rhs, held)?;
         Ok(Derivative {
             acceleration,
@@ -759,13 +759,13 @@ impl Plant {
                 self.works.chest_dissipated += dw.chest_dissipated;
                 self.last = Some(k4);
                 self.update_end_stops();
-                match dynamics_at_screw_state(&self.model, &self.angles, &self.rates) {
-                    Ok(d) => self.current.set(Some((self.angles, self.rates, d))),
+                match forward_terms(&self.model, &self.angles, &self.rates) {
+                    Ok(d) => self.current = Some((self.angles, self.rates, d)),
                     Err(_) => {
                         // Out of the model's reach: freeze rather than produce NaN.
                         self.fault = Some(ModelError::UnreachableJoints);
                         self.rates = Vector3::zeros();
-                        self.current.set(None);
+                        self.current = None;
                     }
                 }
             }

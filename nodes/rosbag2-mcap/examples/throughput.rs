@@ -123,4 +123,19 @@ fn main() {
         mb / rt
     );
     println!("bag_info (summary): {:.1} ms", it * 1e3);
+    // The process's peak resident memory over the whole run (write and read), as the kernel
+    // counts it.
+    if let Some(peak) = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(str::to_owned)
+        })
+    {
+        println!(
+            "peak resident memory: {}",
+            peak.trim_start_matches("VmHWM:").trim()
+        );
+    }
 }

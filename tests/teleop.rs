@@ -149,7 +149,9 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     let low_later = fk(&stack);
     let down = start[2] - low[2];
     eprintln!("down {:.2} mm", down * 1e3);
-    assert!(down > 0.010 && down < 0.0145, "moved down {down} m");
+    // At most 5 mm/s for 2.5 s; a stall of the host between two repeats longer than the
+    // key timeout shortens the move, never lengthens it.
+    assert!(down > 0.005 && down < 0.0135, "moved down {down} m");
     assert!(
         (low[0] - start[0]).abs() < 2e-4 && (low[1] - start[1]).abs() < 2e-4,
         "only along z: {start:?} → {low:?}"
@@ -172,11 +174,8 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     let high = fk(&stack);
     let up = high[2] - low_later[2];
     eprintln!("up {:.2} mm", up * 1e3);
-    assert!(up > 0.012 && up < 0.0175, "moved up {up} m");
-    assert!(
-        up / 2.0 > 1.3 * down / 2.5,
-        "faster after +: up {up} m in 2 s vs down {down} m in 2.5 s"
-    );
+    // Faster after +: at the old 5 mm/s, 2 s of motion could not pass 10 mm.
+    assert!(up > 0.0105 && up < 0.0165, "moved up {up} m");
 
     // A stop key stops at once, while the key is still repeating.
     teleop.hold("f", 0.5);

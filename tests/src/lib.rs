@@ -295,6 +295,10 @@ impl Stack {
             }
             stack.processes.push(ChildGuard::spawn(node_label, c));
         }
+        // As launch-scripts/sim.yaml runs them: the loop's processes SCHED_FIFO 20, so the
+        // test harness, probes and the rest of a loaded host cannot delay a cycle (as root,
+        // as CI runs; the normal scheduler otherwise).
+        stack.make_realtime(&["dct0040-sim", "bridge", "controller"], 20);
         stack
     }
 
@@ -352,15 +356,7 @@ impl Stack {
             .iter()
             .filter_map(|l| self.process(l).map(|p| p.pid()))
             .collect();
-        pids.len() == labels.len()
-            && pids.iter().all(|pid| {
-                Command::new("chrt")
-                    .args(["-f", "-a", "-p", &priority.to_string(), &pid.to_string()])
-                    .stdout(std::process::Stdio::null())
-                    .stderr(std::process::Stdio::null())
-                    .status()
-                    .is_ok_and(|s| s.success())
-            })
+        pids.len() == labels.len() && pids.iter().all(|pid| make_realtime(*pid, priority))
     }
 
     /// The process started under `label`.
@@ -644,4 +640,16 @@ impl Drop for Stack {
         }
         let _ = std::fs::remove_dir_all(&self.run_dir);
     }
+}
+
+/// Gives process `pid` SCHED_FIFO `priority` on all its threads (threads it starts later
+/// inherit it), as `realtime_priority` in a launch file does; false without root (or
+/// CAP_SYS_NICE) or without `chrt`.
+pub fn make_realtime(pid: u32, priority: u8) -> bool {
+    Command::new("chrt")
+        .args(["-f", "-a", "-p", &priority.to_string(), &pid.to_string()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
 }

@@ -4,7 +4,7 @@
 //! | module | paper |
 //! | --- | --- |
 //! | [`params`] | Tables I, II; validation |
-//! | [`model`] | constant limb vectors (conventions: ARCHITECTURE.md, "Frames and units") |
+//! | [`model`] | constant limb vectors (conventions: ARCHITECTURE.md §4) |
 //! | [`kinematics`] | inverse (eq 1–2) and forward kinematics |
 //! | [`jacobian`] | J = J_q⁻¹ J_x (eq 3–5), J̇ |
 //! | [`limits`] | prismatic ±S and U-joint ±φ (Section III-C) |

@@ -30,6 +30,8 @@ pub use estop::{EstopInput, EstopSample, EstopVotes};
 pub use logging::{Logger, Severity};
 pub use node::{NodeSpec, ParameterChange, RosNode, StartupError};
 pub use qos::{RoleProfile, TopicRole};
+/// A DDS reader of one topic, as [`RosNode::subscription`] makes it.
+pub use ros2_client::Subscription;
 pub use shell::{NodeShell, RateLimitedLog};
 pub use shutdown::{exit_bad_input, shutdown_signal, EXIT_BAD_INPUT};
 

@@ -11,18 +11,16 @@ use cpr_cores::messages::{self, joint_measurement, position_error};
 use cpr_cores::robot::{robot_model, robot_parameter_declarations};
 use cpr_cores::supervisor::{EstopReaction, SupervisorCore, SupervisorParams};
 use cpr_cores::vocabulary::{Mode, Phase};
-use cpr_msgs::diagnostic_msgs::DiagnosticArray;
-use cpr_msgs::geometry_msgs::PointStamped;
-use cpr_msgs::sensor_msgs::JointState;
-use cpr_msgs::std_msgs::Bool;
-use cpr_msgs::std_srvs::{SetBool, SetBoolRequest, Trigger, TriggerRequest, TriggerResponse};
-use cpr_msgs::{ControllerState, CprStatus};
-use cpr_ros::node::ServiceClient;
-use cpr_ros::{shutdown_signal, EstopInput, EstopVotes, Logger, NodeShell, StartupError};
-use cpr_ros::{TopicRole, Wire};
+use cpr_msgs::std_srvs::{SetBool, Trigger, TriggerResponse};
+use cpr_msgs::{diagnostic_msgs::DiagnosticArray, geometry_msgs::PointStamped};
+use cpr_msgs::{sensor_msgs::JointState, std_msgs::Bool, ControllerState, CprStatus};
+use cpr_ros::{shutdown_signal, EstopInput, EstopVotes, NodeShell, StartupError, TopicRole, Wire};
 use futures::StreamExt;
+use rearm::answer_reset;
 use std::sync::Arc;
 use std::time::Duration;
+
+mod rearm;
 
 #[tokio::main(flavor = "current_thread")]
 async fn main() {
@@ -114,18 +112,7 @@ async fn run(
                 }
             }
             Some(Ok((id, _))) = reset_stream.next() => {
-                let (success, message) = match core.reset(clock.now()) {
-                    Ok(accepted) if accepted.rearm => {
-                        let _ = estop.publish(Bool { data: false });
-                        tokio::spawn(rearm(Arc::clone(&controller_reset), Arc::clone(&bridge_enable), log.clone()));
-                        (true, format!("{}; re-arming the controller and the drive; the trajectory stays STOPPED until its reset", accepted.message))
-                    }
-                    Ok(accepted) => {
-                        let _ = estop.publish(Bool { data: false });
-                        (true, format!("{}; now reset the controller (~/reset), enable the bridge (~/enable) and reset the trajectory", accepted.message))
-                    }
-                    Err(m) => (false, m),
-                };
+                let (success, message) = answer_reset(&mut core, clock.now(), &estop, &controller_reset, &bridge_enable, &log);
                 if success { log.info(&message) } else { log.warn(&message) }
                 let _ = reset.async_send_response(id, Wire(TriggerResponse { success, message })).await;
                 publish_report = true;
@@ -158,57 +145,5 @@ async fn run(
                 .publish(&[messages::supervisor_status(&r)]);
             let _ = aggregate_out.publish(messages::aggregate(&r, clock.stamp(clock.now())));
         }
-    }
-}
-
-/// After a reset: once /cpr/estop false has reached them, clear the controller's latch and
-/// re-enable the drive (each retried for up to 3 s; the outcome is logged).
-async fn rearm(
-    controller: Arc<ServiceClient<Trigger>>,
-    bridge: Arc<ServiceClient<SetBool>>,
-    log: Logger,
-) {
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(3);
-    let (mut c, mut b) = (None, None);
-    while tokio::time::Instant::now() < deadline && (c.is_none() || b.is_none()) {
-        tokio::time::sleep(Duration::from_millis(200)).await;
-        if c.is_none() {
-            let reply = tokio::time::timeout(Duration::from_secs(1), async {
-                let id = controller
-                    .async_send_request(Wire(TriggerRequest::default()))
-                    .await
-                    .ok()?;
-                controller.async_receive_response(id).await.ok()
-            });
-            c = reply
-                .await
-                .ok()
-                .flatten()
-                .filter(|Wire(r)| r.success)
-                .map(|Wire(r)| r.message);
-        }
-        if b.is_none() {
-            let reply = tokio::time::timeout(Duration::from_secs(1), async {
-                let id = bridge
-                    .async_send_request(Wire(SetBoolRequest { data: true }))
-                    .await
-                    .ok()?;
-                bridge.async_receive_response(id).await.ok()
-            });
-            b = reply
-                .await
-                .ok()
-                .flatten()
-                .filter(|Wire(r)| r.success)
-                .map(|Wire(r)| r.message);
-        }
-    }
-    match (c, b) {
-        (Some(c), Some(b)) => log.info(&format!("re-armed: controller: {c}; drive: {b}")),
-        (c, b) => log.warn(&format!(
-            "re-arm incomplete: controller: {}; drive: {} (call their services by hand)",
-            c.unwrap_or_else(|| "no success".into()),
-            b.unwrap_or_else(|| "no success".into())
-        )),
     }
 }

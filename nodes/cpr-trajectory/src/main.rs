@@ -5,61 +5,19 @@
 
 use cpr_cores::messages;
 use cpr_cores::robot::{robot_model, robot_parameter_declarations};
-use cpr_cores::trajectory::{
-    EventLevel, Mode, Request, TrajectoryCore, TrajectoryParams, MODE_NAMES,
-};
+use cpr_cores::trajectory::{EventLevel, Request, TrajectoryCore, TrajectoryParams};
 use cpr_msgs::cpr::{SetMode, SetModeResponse};
-use cpr_msgs::geometry_msgs::{PointStamped, Twist};
 use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
-use cpr_msgs::{ControllerState, CprStatus, TaskSetpoint};
-use cpr_ros::{exit_bad_input, shutdown_signal, EstopInput, EstopVotes, NodeShell};
+use cpr_msgs::{CprStatus, TaskSetpoint};
+use cpr_ros::{shutdown_signal, NodeShell};
 use cpr_ros::{StartupError, TopicRole, Wire};
-use nalgebra::Vector3;
 use std::time::Duration;
 
-const PROGRAM: &str = "cpr-trajectory";
+mod arguments;
+mod inputs;
 
-/// Turns `--mode M` (before --ros-args) into parameters; other user arguments are errors.
-fn rewrite_arguments(argv: Vec<String>) -> Vec<String> {
-    let mut out = vec![argv.first().cloned().unwrap_or_else(|| PROGRAM.into())];
-    let (mut injected, mut i) = (Vec::new(), 1);
-    while i < argv.len() && argv[i] != "--ros-args" {
-        let mode = match argv[i].strip_prefix("--mode=") {
-            Some(m) => m.to_string(),
-            None if argv[i] == "--mode" => {
-                i += 1;
-                argv.get(i)
-                    .cloned()
-                    .unwrap_or_else(|| exit_bad_input(PROGRAM, "--mode needs a value"))
-            }
-            None => exit_bad_input(
-                PROGRAM,
-                format!(
-                    "unknown argument '{}' (usage: {PROGRAM} [--mode MODE] [--ros-args ...])",
-                    argv[i]
-                ),
-            ),
-        };
-        if Mode::parse(&mode).is_none() {
-            exit_bad_input(
-                PROGRAM,
-                format!("--mode '{mode}': expected one of {}", MODE_NAMES.join(", ")),
-            );
-        }
-        injected.extend(["-p".into(), format!("mode:='{mode}'")]);
-        if mode == "paper-trajectory" {
-            injected.extend(["-p".into(), "auto_start:=true".into()]);
-        }
-        i += 1;
-    }
-    if !injected.is_empty() {
-        out.push("--ros-args".into());
-        out.extend(injected);
-        out.push("--".into());
-    }
-    out.extend(argv[i.min(argv.len())..].iter().cloned());
-    out
-}
+use arguments::{rewrite_arguments, PROGRAM};
+use inputs::Inputs;
 
 #[tokio::main(flavor = "current_thread")]
 async fn main() {
@@ -81,10 +39,6 @@ async fn main() {
     shell.finish(result)
 }
 
-fn to_vector(x: f64, y: f64, z: f64) -> Vector3<f64> {
-    Vector3::new(x, y, z)
-}
-
 async fn run(
     shell: &mut NodeShell<TrajectoryParams>,
     mut core: TrajectoryCore,
@@ -92,11 +46,7 @@ async fn run(
     let node = &mut shell.node;
     let setpoints = node.publisher::<TaskSetpoint>("task_setpoint", TopicRole::Stream)?;
     let status_out = node.publisher::<CprStatus>("status", TopicRole::Latched)?;
-    let positions = node.subscription::<PointStamped>("platform_position", TopicRole::Stream)?;
-    let controller = node.subscription::<ControllerState>("controller_state", TopicRole::Stream)?;
-    let estop = EstopInput::new(node, "estop")?;
-    let targets = node.subscription::<PointStamped>("teleop/target", TopicRole::Event)?;
-    let velocities = node.subscription::<Twist>("teleop/cmd_vel", TopicRole::Stream)?;
+    let mut inputs = Inputs::new(node)?;
     let mut triggers = Vec::new();
     for request in [
         Request::Adjust,
@@ -121,8 +71,6 @@ async fn run(
         p.lookahead
     ));
     let (log, clock) = (shell.log.clone(), shell.clock);
-    let mut votes = EstopVotes::default();
-    let mut pruned_at = f64::NEG_INFINITY;
     let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / p.rate_hz));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let shutdown = shutdown_signal();
@@ -140,35 +88,7 @@ async fn run(
             _ = &mut shutdown => { log.info("shutting down"); return Ok(()); }
         }
         let now = clock.now();
-        while let Ok(Some((m, _))) = positions.take() {
-            let unstamped = m.header.stamp.sec == 0 && m.header.stamp.nanosec == 0;
-            let stamp = if unstamped {
-                now
-            } else {
-                clock.time_of(&m.header.stamp)
-            };
-            core.platform_position(stamp, to_vector(m.point.x, m.point.y, m.point.z));
-        }
-        while let Ok(Some((m, _))) = controller.take() {
-            core.controller_state(now, m.external_force.z, m.fault);
-        }
-        for sample in estop.take_all() {
-            if votes.observe(sample) {
-                core.estop(now, votes.asserted());
-            }
-        }
-        if now - pruned_at >= 1.0 {
-            pruned_at = now;
-            if !estop.prune(&shell.node, &mut votes).is_empty() {
-                core.estop(now, votes.asserted());
-            }
-        }
-        while let Ok(Some((m, _))) = targets.take() {
-            let _ = core.teleop_target(now, to_vector(m.point.x, m.point.y, m.point.z));
-        }
-        while let Ok(Some((m, _))) = velocities.take() {
-            let _ = core.teleop_velocity(now, to_vector(m.linear.x, m.linear.y, m.linear.z));
-        }
+        inputs.take_into(&mut core, now, &clock, &shell.node);
         for (request, server) in &triggers {
             while let Ok(Some((id, _))) = server.receive_request() {
                 let (success, message) = match core.request(now, *request) {

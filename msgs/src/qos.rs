@@ -15,6 +15,10 @@ pub enum TopicRole {
     Latched,
     /// Events that must arrive (/cpr/teleop/target, /diagnostics): reliable, volatile, keep last 10.
     Event,
+    /// Moving link transforms (/tf): reliable, volatile, keep last 100, as tf2's
+    /// TransformBroadcaster (`DynamicBroadcasterQoS`). /tf_static and /robot_description are
+    /// [`TopicRole::Latched`], as tf2's StaticTransformBroadcaster and robot_state_publisher.
+    Transforms,
 }
 
 /// Reliability, durability and history depth of a role.
@@ -32,6 +36,7 @@ impl TopicRole {
             TopicRole::Stream => (false, false, 10),
             TopicRole::Latched => (true, true, 1),
             TopicRole::Event => (true, false, 10),
+            TopicRole::Transforms => (true, false, 100),
         };
         TopicQos {
             reliable,

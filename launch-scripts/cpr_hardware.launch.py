@@ -25,6 +25,12 @@ def generate_launch_description():
                               output="screen", name=executable,
                               on_exit=Shutdown(reason=f"{executable} exited"))
 
+    def observer(executable, *args):
+        # Not critical to the loop (it only observes): respawned when it exits, as
+        # `critical: false` in cpr-launch's files.
+        return ExecuteProcess(cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
+                              output="screen", name=executable, respawn=True, respawn_delay=1.0)
+
     ros_args = ["--ros-args", "--params-file", params]
     return LaunchDescription([
         DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
@@ -44,6 +50,8 @@ def generate_launch_description():
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
         node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port]),
+        # URDF, /tf_static and /tf for RViz2 and Foxglove.
+        observer("cpr-state-publisher", *ros_args),
         node("cpr-ik", *ros_args),
         node("cpr-controller", *ros_args),
         node("cpr-trajectory", *ros_args, "-p", "mode:=idle"),

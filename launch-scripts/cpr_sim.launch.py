@@ -35,6 +35,17 @@ def generate_launch_description():
             on_exit=Shutdown(reason=f"{executable} exited"),
         )
 
+    def observer(executable, *args):
+        # Not critical to the loop (it only observes): respawned when it exits, as
+        # `critical: false` in cpr-launch's files.
+        return ExecuteProcess(
+            cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
+            output="screen",
+            name=executable,
+            respawn=True,
+            respawn_delay=1.0,
+        )
+
     ros_args = ["--ros-args", "--params-file", params]
     return LaunchDescription([
         DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
@@ -63,6 +74,9 @@ def generate_launch_description():
         # The link appears within a second; the nodes retry the port anyway.
         TimerAction(period=1.0, actions=[
             node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link]),
+            # URDF, /tf_static and /tf for RViz2 and Foxglove. Not critical to the loop (it
+            # only observes): respawned if it dies, CPR goes on.
+            observer("cpr-state-publisher", *ros_args),
             node("cpr-ik", *ros_args),
             node("cpr-controller", *ros_args, "-p", ["kp:=", kp], "-p", ["kd:=", kd]),
         ]),

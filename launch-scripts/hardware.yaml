@@ -18,6 +18,13 @@ nodes:
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
+  # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,
+  # Foxglove, the bag). Not critical to the loop (it only observes): restarted with backoff.
+  - name: state-publisher
+    executable: cpr-state-publisher
+    critical: false
+    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
+    ready: {log: " up", timeout: 15}
   - name: ik
     executable: cpr-ik
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]

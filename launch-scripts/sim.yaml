@@ -26,6 +26,13 @@ nodes:
     args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
+  # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,
+  # Foxglove, the bag). Not critical to the loop (it only observes): restarted with backoff.
+  - name: state-publisher
+    executable: cpr-state-publisher
+    critical: false
+    args: [--ros-args, --params-file, "${params}"]
+    ready: {log: " up", timeout: 15}
   - name: ik
     executable: cpr-ik
     args: [--ros-args, --params-file, "${params}"]

@@ -40,7 +40,14 @@ pub fn parameter_declarations() -> Vec<ParameterDeclaration> {
         ParameterDeclaration::new("append", false)
             .description("continue the bag in `output` if it exists (after recovering what a recorder that died left there), as a new split; false: `output` must not exist or be empty")
             .read_only(),
-        ParameterDeclaration::new("include", strings(&["/cpr/**", "/diagnostics", "/rosout"]))
+        ParameterDeclaration::new("include", strings(&[
+                "/cpr/**",
+                "/diagnostics",
+                "/rosout",
+                "/tf",
+                "/tf_static",
+                "/robot_description",
+            ]))
             .description("topics to record: absolute names, '*' within a name segment, '**' across segments")
             .read_only(),
         ParameterDeclaration::new("exclude", strings(&[]))

@@ -25,7 +25,7 @@ impl TopicQos {
                 reliable: true,
                 transient_local: true,
             },
-            TopicRole::Event => TopicQos {
+            TopicRole::Event | TopicRole::Transforms => TopicQos {
                 reliable: true,
                 transient_local: false,
             },
@@ -127,6 +127,11 @@ pub fn known_types() -> Vec<KnownType> {
         known::<geometry_msgs::Point>(),
         known::<geometry_msgs::Vector3>(),
         known::<geometry_msgs::Twist>(),
+        known::<geometry_msgs::Quaternion>(),
+        known::<geometry_msgs::Transform>(),
+        known::<geometry_msgs::TransformStamped>(),
+        known::<tf2_msgs::TFMessage>(),
+        known::<std_msgs::String>(),
         known::<diagnostic_msgs::DiagnosticArray>(),
         known::<diagnostic_msgs::DiagnosticStatus>(),
         known::<diagnostic_msgs::KeyValue>(),
@@ -194,6 +199,20 @@ pub fn design_topics() -> Vec<(&'static str, &'static str, TopicQos)> {
             diagnostic_msgs::DiagnosticArray::ROS_NAME,
             TopicRole::Event,
         ),
+        // cpr-state-publisher, as robot_state_publisher and tf2's broadcasters: the URDF and
+        // the fixed transforms latched (a recorder started later still gets them), /tf
+        // reliable and volatile.
+        t(
+            "/robot_description",
+            std_msgs::String::ROS_NAME,
+            TopicRole::Latched,
+        ),
+        t(
+            "/tf_static",
+            tf2_msgs::TFMessage::ROS_NAME,
+            TopicRole::Latched,
+        ),
+        t("/tf", tf2_msgs::TFMessage::ROS_NAME, TopicRole::Transforms),
         // rcl's /rosout: reliable, transient local (depth 1000); ros2-client's writer too.
         (
             "/rosout",

@@ -38,7 +38,8 @@ fn role_for(topic: &str) -> TopicRole {
     match topic.rsplit('/').next().unwrap_or_default() {
         "joint_states" => TopicRole::Sensor,
         "effort_command" => TopicRole::Command,
-        "status" | "estop" => TopicRole::Latched,
+        "status" | "estop" | "tf_static" | "robot_description" => TopicRole::Latched,
+        "tf" => TopicRole::Transforms,
         "target" | "diagnostics" | "rosout" => TopicRole::Event,
         _ => TopicRole::Stream,
     }
@@ -326,6 +327,8 @@ macro_rules! by_type {
             "diagnostic_msgs/msg/DiagnosticArray" => $f::<DiagnosticArray>($($args),*).await,
             "rcl_interfaces/msg/Log" => $f::<cpr_msgs::rcl_interfaces::Log>($($args),*).await,
             "rosgraph_msgs/msg/Clock" => $f::<cpr_msgs::rosgraph_msgs::Clock>($($args),*).await,
+            "tf2_msgs/msg/TFMessage" => $f::<cpr_msgs::tf2_msgs::TFMessage>($($args),*).await,
+            "std_msgs/msg/String" => $f::<cpr_msgs::std_msgs::String>($($args),*).await,
             other => exit_bad_input(PROGRAM, format!("message type {other} is not supported")),
         }
     };

@@ -117,7 +117,7 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
         let description =
             s.spawn(|| stack.echo("/robot_description", "std_msgs/msg/String", 1, 10.0));
         let statics = s.spawn(|| stack.echo("/tf_static", "tf2_msgs/msg/TFMessage", 1, 10.0));
-        let tf = s.spawn(|| stack.echo("/tf", "tf2_msgs/msg/TFMessage", 100, 8.0));
+        let tf = s.spawn(|| stack.echo("/tf", "tf2_msgs/msg/TFMessage", 200, 10.0));
         let positions = s.spawn(|| {
             stack.echo(
                 "/cpr/platform_position",
@@ -160,7 +160,7 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
 
     // /tf: every moving link in each message, at the configured rate (by arrival and by
     // stamp), each message stamped alike.
-    assert!(tf.len() >= 80, "{} /tf messages in 8 s\n{logs}", tf.len());
+    assert!(tf.len() >= 160, "{} /tf messages in 10 s\n{logs}", tf.len());
     for m in &tf {
         let frames: Vec<&str> = m["msg"]["transforms"]
             .as_array()
@@ -177,8 +177,15 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
             .collect();
         assert!(stamps.iter().all(|s| *s == stamps[0]));
     }
-    let arrival_span = tf.last().unwrap()["t"].as_f64().unwrap() - tf[0]["t"].as_f64().unwrap();
-    let arrival_rate = (tf.len() - 1) as f64 / arrival_span;
+    // By arrival after the first second: the first messages can come in a burst while the
+    // reliable reader catches up on a loaded host.
+    let arrivals: Vec<f64> = tf.iter().map(|m| m["t"].as_f64().unwrap()).collect();
+    let steady: Vec<f64> = arrivals
+        .iter()
+        .copied()
+        .filter(|t| *t >= arrivals[0] + 1.0)
+        .collect();
+    let arrival_rate = (steady.len() - 1) as f64 / (steady[steady.len() - 1] - steady[0]);
     let stamp = |m: &Value| stamp_ns(&m["msg"]["transforms"][0]["header"]);
     let stamp_rate =
         (tf.len() - 1) as f64 / ((stamp(tf.last().unwrap()) - stamp(&tf[0])) as f64 * 1e-9);

@@ -41,10 +41,11 @@ pub fn check_params(params: &StatePublisherParams) -> Result<(), String> {
     }
 }
 
-/// Picks, out of joint-state stamps, the ones to publish at a rate: one per period on a grid
-/// anchored at the first published stamp, so 1 kHz samples with jitter still give exactly the
-/// rate on average. A gap longer than a period re-anchors the grid at the next sample; a stamp
-/// that goes back (a restarted simulator) is published and re-anchors too.
+/// Picks, out of joint-state stamps, the ones to publish at a rate: the first sample at or
+/// after each point of a grid anchored at the first published stamp, so 1 kHz samples with
+/// jitter, or with some lost, still give exactly the rate on average. After a gap the next
+/// sample is published and the grid goes on (the points in the gap are skipped); a stamp that
+/// goes back (a restarted simulator) is published and anchors a new grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decimator {
     period_ns: i64,
@@ -77,8 +78,9 @@ impl Decimator {
     /// Records that the sample stamped `stamp_ns` was published.
     pub fn published(&mut self, stamp_ns: i64) {
         let due = match self.last {
-            Some((last, due)) if stamp_ns >= last && stamp_ns < due + self.period_ns => {
-                due + self.period_ns
+            // The first grid point after this stamp.
+            Some((last, due)) if stamp_ns >= last && stamp_ns >= due => {
+                due + ((stamp_ns - due) / self.period_ns + 1) * self.period_ns
             }
             _ => stamp_ns + self.period_ns,
         };

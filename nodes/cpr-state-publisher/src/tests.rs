@@ -172,6 +172,14 @@ fn one_second_of_1khz_joint_states_gives_publish_frequency_messages_20_ms_apart(
         let gap = pair[1] - pair[0];
         assert!((18_500_000..=21_500_000).contains(&gap), "gap {gap} ns");
     }
+    // Every third sample lost (a loaded host, keep-last-1 best effort): still 50.
+    let mut lossy = publisher(50.0);
+    let count = stamps
+        .iter()
+        .enumerate()
+        .filter(|(k, s)| k % 3 != 1 && lossy.joint_state(&sample(**s, theta)).unwrap().is_some())
+        .count();
+    assert_eq!(count, 50);
     let mut slow = publisher(10.0);
     let count = stamps
         .iter()
@@ -181,16 +189,18 @@ fn one_second_of_1khz_joint_states_gives_publish_frequency_messages_20_ms_apart(
 }
 
 #[test]
-fn after_a_gap_or_a_stamp_that_goes_back_the_next_sample_is_published() {
+fn after_a_gap_the_grid_goes_on_and_a_stamp_that_goes_back_starts_a_new_one() {
     let mut d = Decimator::new(50.0);
     assert!(d.is_due(0));
     d.published(0);
     assert!(!d.is_due(19_999_999));
     assert!(d.is_due(20_000_000));
-    // A gap of a second: the first sample after it goes out and the grid restarts there.
-    d.published(1_000_000_000);
-    assert!(!d.is_due(1_010_000_000));
+    // A gap of a second: the first sample after it goes out and the grid goes on.
+    assert!(d.is_due(1_005_000_000));
+    d.published(1_005_000_000);
+    assert!(!d.is_due(1_019_999_999));
     assert!(d.is_due(1_020_000_000));
+    d.published(1_020_000_000);
     // The simulator restarted: stamps from 0 again.
     assert!(d.is_due(3_000_000));
     d.published(3_000_000);

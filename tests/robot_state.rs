@@ -258,6 +258,17 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
     assert_eq!(check["transforms"], 15, "{check}");
     assert!(check["max_error"].as_f64().unwrap() < 1e-9, "{check}");
 
+    // A rate out of range: one line naming it, exit 2.
+    let mut bad = stack.ns.command(binary("cpr-state-publisher"));
+    bad.args(["--ros-args", "-p", "publish_frequency:=0.0"]);
+    let bad = ChildGuard::spawn("bad-rate", bad)
+        .wait_with_timeout(Duration::from_secs(10))
+        .expect("a refused start ends");
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("publish_frequency"), "{stderr}");
+
     // The late recorder's bag, read by the Python mcap-ros2-support decoder.
     let recorded = recorded.expect("the recorder ends within 15 s of SIGINT");
     assert!(

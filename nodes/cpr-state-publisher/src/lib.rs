@@ -20,23 +20,27 @@ use cpr_msgs::tf2_msgs::TFMessage;
 /// Highest `publish_frequency` (Hz): the joint states come at the 1 kHz control rate, so a
 /// higher rate would only repeat samples.
 pub const MAX_PUBLISH_FREQUENCY: f64 = 1000.0;
+/// Lowest `publish_frequency` (Hz): tf2 listeners hold 10 s of transforms by default, so a
+/// viewer still has one to draw at 0.1 Hz.
+pub const MIN_PUBLISH_FREQUENCY: f64 = 0.1;
 
 cpr_params::parameters! {
     /// The state publisher's parameters (`/cpr/cpr_state_publisher`), besides the robot model's.
     pub struct StatePublisherParams {
         /// /tf messages per second (Hz, of the joint states' stamps); the newest joint state is sent when one is due. 50 Hz: a 1 Hz..2 Hz compression drawn with 25..50 poses per cycle, 1/20 of the control rate
-        publish_frequency: f64 = 50.0 => [range(0.1, 1000.0)];
+        publish_frequency: f64 = 50.0 => [range(MIN_PUBLISH_FREQUENCY, MAX_PUBLISH_FREQUENCY)];
     }
 }
 
-/// Refuses a rate that is not a number in (0, [`MAX_PUBLISH_FREQUENCY`]] Hz.
+/// Refuses a rate outside [[`MIN_PUBLISH_FREQUENCY`], [`MAX_PUBLISH_FREQUENCY`]] Hz (the
+/// declared range, which the parameter services enforce too).
 pub fn check_params(params: &StatePublisherParams) -> Result<(), String> {
     let f = params.publish_frequency;
-    if f.is_finite() && f > 0.0 && f <= MAX_PUBLISH_FREQUENCY {
+    if (MIN_PUBLISH_FREQUENCY..=MAX_PUBLISH_FREQUENCY).contains(&f) {
         Ok(())
     } else {
         Err(format!(
-            "parameter 'publish_frequency': {f} Hz is not in (0, {MAX_PUBLISH_FREQUENCY}] Hz"
+            "parameter 'publish_frequency': {f} Hz is not in [{MIN_PUBLISH_FREQUENCY}, {MAX_PUBLISH_FREQUENCY}] Hz"
         ))
     }
 }

@@ -228,8 +228,8 @@ fn a_joint_state_without_finite_screw_angles_publishes_nothing_and_the_next_one_
 }
 
 #[test]
-fn a_rate_outside_zero_to_1khz_is_refused_naming_the_parameter() {
-    for f in [0.0, -5.0, f64::NAN, f64::INFINITY, 1000.5] {
+fn a_rate_outside_a_tenth_of_a_hertz_to_1khz_is_refused_naming_the_parameter() {
+    for f in [0.0, 0.05, -5.0, f64::NAN, f64::INFINITY, 1000.5] {
         let e = check_params(&StatePublisherParams {
             publish_frequency: f,
         })

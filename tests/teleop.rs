@@ -1,7 +1,8 @@
 //! `cpr-teleop` driven through a pipe (as a script would drive it; a terminal works the same
 //! in raw mode) on the simulated stack with the trajectory node in idle: held −z / +z keys
 //! move the platform down / up (FK on /cpr/platform_position, and the simulator's truth),
-//! it stops once the keys stop, and the e-stop key latches /cpr/estop true.
+//! it stops once the keys stop, a digit key selects the compression mode (/cpr/set_mode,
+//! shown on /cpr/status and in the status line), and the e-stop key latches /cpr/estop true.
 
 use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
 use serde_json::Value;
@@ -139,6 +140,17 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     };
     std::thread::sleep(Duration::from_millis(1500)); // discovery
 
+    // Key 2 selects 30:2 (/cpr/set_mode): /cpr/status says so, and so does the status line.
+    teleop.keys("2");
+    let deadline = Instant::now() + Duration::from_secs(4);
+    loop {
+        let s = stack.echo("status", "cpr_msgs/msg/CprStatus", 1, 1.0);
+        if s.first().is_some_and(|s| s["msg"]["mode"] == "30:2") {
+            break;
+        }
+        assert!(Instant::now() < deadline, "mode not 30:2 after key 2: {s:?}");
+    }
+
     let start = fk(&stack);
     // Down (−z) for 2 s at the default 5 mm/s; it goes on for the key timeout (0.5 s) after
     // the last key: ≈ 12.5 mm.
@@ -263,6 +275,8 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     assert!(out.contains("IDLE") || out.contains("STOPPED"), "{out}");
     assert!(out.contains("E-STOP"), "{out}");
     assert!(out.contains("this tool's E-STOP withdrawn"), "{out}");
+    assert!(out.contains("set_mode 30:2: mode 30:2"), "{out}");
+    assert!(out.contains("| mode 30:2 |"), "{out}");
     // Refused cleanly without a terminal or a pipe.
     let mut closed = stack.ns.command(binary("cpr-teleop"));
     closed.stdin(Stdio::null());

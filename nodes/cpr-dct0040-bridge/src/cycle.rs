@@ -350,6 +350,7 @@ impl<P: Port> CycleLoop<P> {
             r.late_commands = k.late_commands;
             r.saturated_cycles = k.saturated_cycles;
             r.stale_episodes = k.stale_episodes;
+            r.stale_lost_episodes = k.stale_lost_episodes;
             r.stale_now = k.stale_now;
             r.drive_status = k.drive_status.map(|s| s.bits());
             r.estop_reaction_cycles = k.estop_reaction_cycles;

@@ -5,6 +5,7 @@
 use crate::config::BridgeConfig;
 use crate::log_gate::LevelLogGate;
 use crate::safety::{staleness_limit, validate_command, Rejection};
+use crate::session::report::{waiting_for_drive, CommandEnd};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
 use crate::stats::{LoopLatency, Percentiles};
 use cpr_cores::messages::SCREW_JOINTS;
@@ -283,6 +284,12 @@ struct Reporter {
     previous: LinkReport,
     previous_rejected: u64,
     log_gate: LevelLogGate<3>,
+    /// When the bridge started (the start-up grace counts from here).
+    started: Instant,
+    /// Per component: the INFO message this status carries (start-up wait, orderly end),
+    /// and whether it has been logged. Reported as OK on /diagnostics.
+    info: [Option<String>; 3],
+    info_logged: [bool; 3],
 }
 
 impl Reporter {
@@ -294,6 +301,9 @@ impl Reporter {
             previous: LinkReport::default(),
             previous_rejected: 0,
             log_gate: LevelLogGate::new(Duration::from_secs(1)),
+            started: Instant::now(),
+            info: [None, None, None],
+            info_logged: [false; 3],
         }
     }
 
@@ -309,7 +319,29 @@ impl Reporter {
         let new_crc = r.crc_errors.saturating_sub(p.crc_errors);
         let new_garbage = r.garbage_bytes.saturating_sub(p.garbage_bytes);
         let new_framing = r.framing_errors.saturating_sub(p.framing_errors);
-        let (level, message) = if !r.connected {
+        // Start-up: a drive (or simulator) that has not answered yet is coming up, for
+        // `startup_grace`; one that answered and then went silent is a fault at once.
+        let waiting = waiting_for_drive(
+            self.started.elapsed().as_secs_f64(),
+            self.config.startup_grace.as_secs_f64(),
+            r.frames_ok > 0,
+            r.drive_status.is_some(),
+        );
+        let grace_text = format!(
+            "waiting for the drive (start-up grace {} s)",
+            self.config.startup_grace.as_secs_f64()
+        );
+        let mut info: [Option<String>; 3] = [None, None, None];
+        let (level, message) = if waiting && (!r.connected || r.drive_status.is_none()) {
+            let why = if r.connected {
+                "no reply yet".to_string()
+            } else {
+                format!("{} not open yet", self.config.port.display())
+            };
+            let text = format!("{grace_text}: {why}");
+            info[0] = Some(text.clone());
+            (Level::Ok, text)
+        } else if !r.connected {
             (
                 Level::Error,
                 if last_error.is_empty() {
@@ -366,6 +398,8 @@ impl Reporter {
         let age = slot.received.map(|t| t.elapsed());
         let new_rejected = counters.rejected.saturating_sub(self.previous_rejected);
         let new_stale = r.stale_episodes.saturating_sub(p.stale_episodes);
+        let new_lost = r.stale_lost_episodes.saturating_sub(p.stale_lost_episodes);
+        let stale_now = r.stale_now || age.is_some_and(|a| a > limit);
         let (level, message) = if new_rejected > 0 || slot.rejected {
             let why = counters
                 .last_rejection
@@ -375,7 +409,9 @@ impl Reporter {
                 Level::Error,
                 format!("{new_rejected} effort commands rejected ({why}): zero torque"),
             )
-        } else if age.is_some_and(|a| a > limit) || new_stale > 0 {
+        } else if (stale_now && CommandEnd::of(slot.torques, slot.rejected) == CommandEnd::Lost)
+            || new_lost > 0
+        {
             (
                 Level::Error,
                 format!(
@@ -383,6 +419,15 @@ impl Reporter {
                     self.config.command_timeout_cycles
                 ),
             )
+        } else if stale_now || new_stale > 0 {
+            // The last command was zero torque and then they stopped: the controller's
+            // safe stop. Zero torque all the same; INFO, not a fault.
+            let text = format!(
+                "effort commands ended (last was zero torque): zero torque after {} cycles",
+                self.config.command_timeout_cycles
+            );
+            info[1] = Some(text.clone());
+            (Level::Ok, text)
         } else if age.is_none() {
             (
                 Level::Warn,
@@ -414,7 +459,8 @@ impl Reporter {
             .value("late_torque_cycles", r.late_commands)
             .value("rejected", counters.rejected)
             .value("stale_episodes", r.stale_episodes)
-            .value("stale", r.stale_now || age.is_some_and(|a| a > limit))
+            .value("stale", stale_now)
+            .value("stale_lost_episodes", r.stale_lost_episodes)
             .value("saturated_cycles", r.saturated_cycles)
             .value("torque_limit", control.torque_limit());
 
@@ -441,6 +487,10 @@ impl Reporter {
                 Level::Error,
                 format!("drive fault: {}", drive_summary(&r, &last_error)),
             )
+        } else if requested && !enabled && waiting {
+            let text = format!("{grace_text}: {}", drive_summary(&r, &last_error));
+            info[2] = Some(text.clone());
+            (Level::Ok, text)
         } else if requested && !enabled {
             (
                 Level::Error,
@@ -476,14 +526,30 @@ impl Reporter {
 
         self.previous = r;
         self.previous_rejected = counters.rejected;
+        for (i, text) in info.into_iter().enumerate() {
+            if text.is_none() {
+                self.info_logged[i] = false;
+            }
+            self.info[i] = text;
+        }
         vec![link, commands, drive]
     }
 
     /// Logs the components whose level changed, as [`LevelLogGate`] allows (a worsening at
-    /// once, a recovery at most once a second; the diagnostics carry the details).
+    /// once, a recovery at most once a second; the diagnostics carry the details), and
+    /// each INFO condition (start-up wait, orderly end of commands) once when it begins.
     fn log_changes(&mut self, log: &cpr_ros::Logger, statuses: &[Status]) {
         let now = Instant::now();
         for (index, s) in statuses.iter().enumerate().take(3) {
+            if let (Some(text), Some(logged)) = (
+                self.info.get(index).and_then(Option::as_ref),
+                self.info_logged.get_mut(index),
+            ) {
+                if !*logged {
+                    *logged = true;
+                    log.info(&format!("{}: {text}", s.component));
+                }
+            }
             let recovery = self.log_gate.seen(index);
             if !self.log_gate.should_log(index, s.level, now) {
                 continue;

@@ -76,6 +76,8 @@ pub struct LinkReport {
     /// Cycles whose torque was saturated.
     pub saturated_cycles: u64,
     pub stale_episodes: u64,
+    /// Stale episodes whose last command asked for torque (a lost controller).
+    pub stale_lost_episodes: u64,
     pub stale_now: bool,
     /// Last known drive status bits (`None`: unknown, e.g. link down).
     pub drive_status: Option<u16>,

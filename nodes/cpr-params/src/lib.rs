@@ -28,6 +28,10 @@
 //!   decimal numbers with `.` or an exponent are doubles; anything else is a string.
 //! * Arrays must be non-empty and hold one scalar type (`[1, 2.5]` is an error,
 //!   as in rcl; write `[1.0, 2.5]`).
+//! * A value must have the declared type, as rclcpp requires: `kp: 5` (or `-p kp:=5`)
+//!   for a `Double` parameter is refused with "parameter 'kp' has invalid type:
+//!   expected [double] got [integer]" (rclcpp's `InvalidParameterTypeException`);
+//!   write `5.0`.
 //! * Rejected, each with one line naming the file, line, key and reason: malformed
 //!   YAML, a node key without `ros__parameters`, null/empty values, nested lists
 //!   or maps inside arrays, aliases, integers beyond 64 bits, and non-finite
@@ -52,7 +56,6 @@
 //! * Exact node keys beat wildcard keys within a file (rcl: purely positional).
 //! * Null/empty values, integers beyond 64 bits, overflowing and non-finite
 //!   doubles are errors (rcl: string `~`, double, string, NaN/inf).
-//! * `Integer` is accepted for `Double` parameters (rcl: rejected).
 //! * Node keys may use `*` / `**` in any position (rcl only validates `/**`
 //!   as a whole namespace and `*` as the node name; rclcpp's matching is the same).
 //! * `-p node:name:=v` and `-r node:from:=to` accept the node's name or its fully
@@ -63,9 +66,10 @@
 //!
 //! # Declared parameters
 //!
-//! [`ParameterStore`] holds [`ParameterDeclaration`]s and current values. An
-//! `Integer` is accepted for a `Double` parameter (converted exactly), unlike
-//! rcl; see [`ParameterStore`].
+//! [`ParameterStore`] holds [`ParameterDeclaration`]s and current values; a value
+//! must have the declared type exactly, as in rclcpp (see [`ParameterStore`]).
+//! The cases rcl resolves and what this crate does with each are listed in
+//! `nodes/cpr-params/README.md` and tested in `tests/rcl_cases.rs`.
 //!
 //! ```
 //! use cpr_params::*;

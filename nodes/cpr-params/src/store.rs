@@ -228,27 +228,14 @@ struct Slot {
 
 /// Declarations plus current values of one node's parameters.
 ///
-/// Type rule: a value must have the declared type, with one deliberate
-/// exception where rcl is stricter: an `Integer` is accepted for a `Double`
-/// parameter (and an `IntegerArray` for a `DoubleArray`) and stored converted,
-/// when every integer is exactly representable (|i| <= 2^53). Hand-written
-/// files (`gravity: 10`) and `ros2 param set /node gravity 10` then do what the
-/// user meant. Nothing else converts. Doubles must be finite.
+/// Type rule, as rclcpp's: a value must have the declared type exactly. An `Integer`
+/// for a `Double` parameter (`gravity: 10`, `-p gravity:=10`, `ros2 param set /node
+/// gravity 10`) is refused ("parameter 'gravity' has invalid type: expected [double] got
+/// [integer]", rclcpp's `InvalidParameterTypeException` text), as is an `IntegerArray`
+/// for a `DoubleArray`; write `10.0`. Nothing converts. Doubles must be finite.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParameterStore {
     slots: BTreeMap<String, Slot>,
-}
-
-const MAX_EXACT_INTEGER_IN_F64: i64 = 1 << 53;
-
-fn integer_to_double(name: &str, i: i64) -> Result<f64, String> {
-    if i.unsigned_abs() > MAX_EXACT_INTEGER_IN_F64 as u64 {
-        Err(format!(
-            "parameter '{name}' is a double and integer {i} cannot be converted exactly"
-        ))
-    } else {
-        Ok(i as f64)
-    }
 }
 
 fn approx_equal(a: f64, b: f64) -> bool {
@@ -303,15 +290,6 @@ fn validate(declaration: &ParameterDeclaration, value: &ParamValue) -> Result<Pa
     let name = &declaration.name;
     let declared = declaration.parameter_type();
     let value = match (declared, value) {
-        (ParameterType::Double, ParamValue::Integer(i)) => {
-            ParamValue::Double(integer_to_double(name, *i)?)
-        }
-        (ParameterType::DoubleArray, ParamValue::IntegerArray(items)) => ParamValue::DoubleArray(
-            items
-                .iter()
-                .map(|&i| integer_to_double(name, i))
-                .collect::<Result<_, _>>()?,
-        ),
         (declared, value) if declared == value.parameter_type() => value.clone(),
         (declared, value) => {
             let hint = match (declared, value) {
@@ -324,10 +302,14 @@ fn validate(declaration: &ParameterDeclaration, value: &ParamValue) -> Result<Pa
                 (ParameterType::Integer, ParamValue::Double(_)) => {
                     " (write it without a decimal point)"
                 }
+                (ParameterType::Double, ParamValue::Integer(_))
+                | (ParameterType::DoubleArray, ParamValue::IntegerArray(_)) => {
+                    " (write it with a decimal point, e.g. 10.0)"
+                }
                 _ => "",
             };
             return Err(format!(
-                "parameter '{name}' is declared as {declared}, got {} {value}{hint}",
+                "parameter '{name}' has invalid type: expected [{declared}] got [{}] {value}{hint}",
                 value.type_name()
             ));
         }

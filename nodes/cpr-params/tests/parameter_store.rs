@@ -51,18 +51,30 @@ fn set_accepts_valid_values() {
 }
 
 #[test]
-fn integer_is_accepted_for_double() {
+fn an_integer_for_a_double_is_refused_as_rclcpp_refuses_it() {
     let mut s = store();
-    s.set("depth", ParamValue::Integer(0)).unwrap();
-    assert_eq!(s.get("depth"), Some(&ParamValue::Double(0.0)));
-    s.set("gains", ParamValue::IntegerArray(vec![1, 3]))
-        .unwrap();
+    s.set("depth", ParamValue::Double(0.04)).unwrap();
+    // rclcpp: InvalidParameterTypeException "parameter 'depth' has invalid type: expected
+    // [double] got [integer]"; the value is left as it was.
+    let e = s.set("depth", ParamValue::Integer(0)).unwrap_err();
+    assert!(
+        e.reason
+            .starts_with("parameter 'depth' has invalid type: expected [double] got [integer] 0"),
+        "{e}"
+    );
+    assert_eq!(s.get("depth"), Some(&ParamValue::Double(0.04)));
+    let e = s
+        .set("gains", ParamValue::IntegerArray(vec![1, 3]))
+        .unwrap_err();
+    assert!(
+        e.reason
+            .contains("expected [double_array] got [integer_array]"),
+        "{e}"
+    );
     assert_eq!(
         s.get("gains"),
-        Some(&ParamValue::DoubleArray(vec![1.0, 3.0]))
+        Some(&ParamValue::DoubleArray(vec![1.0, 2.0]))
     );
-    let e = s.set("depth", ParamValue::Integer(i64::MAX)).unwrap_err();
-    assert!(e.reason.contains("exactly"), "{e}");
 }
 
 #[test]
@@ -71,14 +83,14 @@ fn wrong_type_is_rejected_with_reason() {
     let e = s.set("rate", ParamValue::Double(100.0)).unwrap_err();
     assert_eq!(
         e.reason,
-        "parameter 'rate' is declared as integer, got double 100.0 (write it without a decimal point)"
+        "parameter 'rate' has invalid type: expected [integer] got [double] 100.0 (write it without a decimal point)"
     );
     let e = s.set("port", ParamValue::Bool(true)).unwrap_err();
     assert!(e.reason.contains("booleans"), "{e}");
     let e = s
         .set("enabled", ParamValue::String("yes".into()))
         .unwrap_err();
-    assert!(e.reason.contains("declared as bool, got string"), "{e}");
+    assert!(e.reason.contains("expected [bool] got [string]"), "{e}");
     assert_eq!(
         s.get_i64("rate"),
         Some(100),
@@ -188,7 +200,7 @@ fn apply_overrides_checks_names_types_and_ranges() {
     wrong.insert("port".to_owned(), ParamValue::Integer(3));
     let e = s.apply_overrides(&wrong, "f.yaml").unwrap_err();
     assert!(
-        e.reason.contains("declared as string, got integer 3"),
+        e.reason.contains("expected [string] got [integer] 3"),
         "{e}"
     );
 

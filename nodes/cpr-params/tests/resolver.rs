@@ -196,7 +196,7 @@ fn command_line_errors_name_the_command_line() {
     assert_eq!(e.source, COMMAND_LINE_SOURCE);
     assert_eq!(
         e.to_string(),
-        "command line (-p): key 'rate': parameter 'rate' is declared as integer, got string \"abc\""
+        "command line (-p): key 'rate': parameter 'rate' has invalid type: expected [integer] got [string] \"abc\""
     );
     let args = parse_ros_args(&argv(&["p", "--ros-args", "-p", "nope:=1"])).unwrap();
     let e = resolve_parameters(

@@ -121,8 +121,20 @@ pub enum Action {
     EStop,
     /// Withdraw this tool's own e-stop (publish false); the nodes stay latched until reset.
     ReleaseEStop,
+    /// Select a compression mode: /cpr/set_mode (cpr_msgs/srv/SetMode) with this name.
+    SetMode(&'static str),
     Quit,
 }
+
+/// The mode keys: digit → the `set_mode` name (the names cpr-trajectory accepts; its
+/// `mode` parameter and `CprStatus.mode` use the same text).
+pub const MODE_KEYS: [(char, &str); 5] = [
+    ('1', "continuous"),
+    ('2', "30:2"),
+    ('3', "15:2"),
+    ('4', "paper-trajectory"),
+    ('0', "idle"),
+];
 
 /// The key map (as teleop_twist_keyboard: letters, plus arrows and page keys).
 pub fn action_for(key: Key) -> Option<Action> {
@@ -147,7 +159,7 @@ pub fn action_for(key: Key) -> Option<Action> {
         Key::Char('e') => EStop,
         Key::Char('E') => ReleaseEStop,
         Key::Char('q') | Key::Char('\u{3}') | Key::Char('\u{4}') => Quit,
-        _ => return None,
+        Key::Char(c) => SetMode(MODE_KEYS.iter().find(|(k, _)| *k == c)?.1),
     })
 }
 
@@ -156,6 +168,7 @@ pub const HELP: &str = "\
 cpr-teleop: jog the CPR platform (trajectory in IDLE or ADJUST)
   d/a or →/←   ±x        w/s or ↑/↓   ±y        r/f or PgUp/PgDn   up/down (z)
   + / -        speed up / down          space or k   stop
+  1 continuous   2 30:2   3 15:2   4 paper-trajectory   0 idle   (mode: set_mode)
   j adjust   l lock start position   g start compressions   p pause/resume
   x stop (retract)   n reset   e E-STOP   E withdraw this tool's E-STOP   q quit
   (hold a key: motion stops when no key came for the key timeout)";
@@ -284,10 +297,11 @@ pub fn pause_or_resume(phase: &str) -> Option<Service> {
     }
 }
 
-/// The status line: position (mm), phase, jog state, speed.
+/// The status line: position (mm), phase, mode, jog state, speed.
 pub fn status_line(
     position: Option<[f64; 3]>,
     phase: &str,
+    mode: &str,
     jogger: &Jogger,
     estop: bool,
     last_message: &str,
@@ -306,8 +320,9 @@ pub fn status_line(
         None => "still".to_string(),
     };
     format!(
-        "{pos} | {} | {jog} | speed {:.1} mm/s{}{}",
+        "{pos} | {} | mode {} | {jog} | speed {:.1} mm/s{}{}",
         if phase.is_empty() { "phase ?" } else { phase },
+        if mode.is_empty() { "?" } else { mode },
         jogger.speed() * 1e3,
         if estop { " | E-STOP" } else { "" },
         if last_message.is_empty() {
@@ -420,10 +435,51 @@ mod tests {
             j.slower();
         }
         assert_eq!(j.speed(), 0.0005);
-        let line = status_line(Some([0.0, 0.001, -0.1245]), "ADJUST", &j, true, "locked");
+        let line = status_line(
+            Some([0.0, 0.001, -0.1245]),
+            "ADJUST",
+            "30:2",
+            &j,
+            true,
+            "locked",
+        );
         assert!(
-            line.contains("z  -124.5 mm") && line.contains("ADJUST") && line.contains("E-STOP"),
+            line.contains("z  -124.5 mm")
+                && line.contains("ADJUST")
+                && line.contains("mode 30:2")
+                && line.contains("E-STOP"),
             "{line}"
         );
+        let unknown = status_line(None, "", "", &j, false, "");
+        assert!(unknown.contains("phase ? | mode ?"), "{unknown}");
+    }
+
+    #[test]
+    fn digit_keys_select_the_modes_the_trajectory_accepts() {
+        assert_eq!(
+            action_for(Key::Char('1')),
+            Some(Action::SetMode("continuous"))
+        );
+        assert_eq!(action_for(Key::Char('2')), Some(Action::SetMode("30:2")));
+        assert_eq!(action_for(Key::Char('3')), Some(Action::SetMode("15:2")));
+        assert_eq!(
+            action_for(Key::Char('4')),
+            Some(Action::SetMode("paper-trajectory"))
+        );
+        assert_eq!(action_for(Key::Char('0')), Some(Action::SetMode("idle")));
+        assert_eq!(action_for(Key::Char('5')), None);
+        // Every name is one cpr-trajectory's set_mode accepts, and every one it accepts has a key.
+        let mut names: Vec<&str> = MODE_KEYS.iter().map(|(_, n)| *n).collect();
+        let mut accepted = cpr_cores::vocabulary::MODE_NAMES.to_vec();
+        names.sort_unstable();
+        accepted.sort_unstable();
+        assert_eq!(names, accepted);
+        for (_, name) in MODE_KEYS {
+            assert!(cpr_cores::vocabulary::Mode::parse(name).is_some(), "{name}");
+        }
+        // The help text lists each key with its mode.
+        for (key, name) in MODE_KEYS {
+            assert!(HELP.contains(&format!("{key} {name}")), "{key} {name}");
+        }
     }
 }

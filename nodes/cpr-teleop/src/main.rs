@@ -2,13 +2,14 @@
 //! Keys jog the platform on /cpr/teleop/cmd_vel (geometry_msgs/Twist, m/s) at a steady rate
 //! while a motion key is held (key repeat), and stop (one zero, then nothing) on a stop key
 //! or when no key came for `key_timeout`; others call the trajectory's services (adjust,
-//! lock_start, start, pause/resume, stop, reset) or publish /cpr/estop true (`e`) and withdraw
-//! that again (`E`). A status line
-//! shows the platform position (FK, mm) and the phase.
+//! lock_start, start, pause/resume, stop, reset), select the compression mode (digits:
+//! /cpr/set_mode, cpr_msgs/srv/SetMode) or publish /cpr/estop true (`e`) and withdraw that
+//! again (`E`). A status line shows the platform position (FK, mm), the phase and the mode.
 //!
 //! Reads keys from a terminal (raw, no echo; restored on exit, panic, SIGINT/SIGTERM) or
 //! from a pipe or file (one key per byte, as a script or a test drives it; EOF quits).
 
+use cpr_msgs::cpr::{SetMode, SetModeRequest};
 use cpr_msgs::geometry_msgs::{PointStamped, Twist, Vector3};
 use cpr_msgs::std_msgs::Bool;
 use cpr_msgs::std_srvs::{Trigger, TriggerRequest};
@@ -130,6 +131,26 @@ fn twist(v: Velocity) -> Twist {
     }
 }
 
+/// Calls set_mode, waiting up to 3 s (discovery included); the answer as the status text.
+async fn call_set_mode(client: &ServiceClient<SetMode>, mode: &str) -> String {
+    let attempt = tokio::time::timeout(Duration::from_secs(3), async {
+        let id = client
+            .async_send_request(Wire(SetModeRequest { mode: mode.into() }))
+            .await
+            .ok()?;
+        client.async_receive_response(id).await.ok()
+    })
+    .await;
+    match attempt {
+        Ok(Some(Wire(r))) => format!(
+            "set_mode {mode}: {}{}",
+            if r.success { "" } else { "refused: " },
+            r.message
+        ),
+        _ => format!("set_mode {mode}: no answer (is cpr-trajectory running?)"),
+    }
+}
+
 /// Calls a Trigger service, waiting up to 3 s (discovery included).
 async fn call(client: &ServiceClient<Trigger>, service: Service) -> String {
     let attempt = tokio::time::timeout(Duration::from_secs(3), async {
@@ -149,6 +170,16 @@ async fn call(client: &ServiceClient<Trigger>, service: Service) -> String {
         ),
         _ => format!("{}: no answer (is cpr-trajectory running?)", service.name()),
     }
+}
+
+/// A service's answer on its own line (the status line repeats it until the next one).
+fn print_message(out: &mut std::io::Stdout, terminal: bool, message: &str) {
+    if terminal {
+        let _ = write!(out, "\r\x1b[K{message}\r\n");
+    } else {
+        let _ = writeln!(out, "{message}");
+    }
+    let _ = out.flush();
 }
 
 fn main() {
@@ -228,6 +259,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     ] {
         clients.push((s, node.client::<Trigger>(s.name())?));
     }
+    let set_mode = node.client::<SetMode>("set_mode")?;
     let mut changes = node.take_parameter_changes().expect("taken once");
 
     // Keys: a thread reads stdin (blocking) and forwards the bytes; EOF closes the channel.
@@ -267,6 +299,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     let mut decoder = KeyDecoder::default();
     let mut position: Option<[f64; 3]> = None;
     let mut phase = String::new();
+    let mut mode = String::new();
     let mut estop_sent = false;
     let mut status_estop = false;
     let mut message = String::from("ready");
@@ -311,6 +344,16 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                             message = "this tool's E-STOP withdrawn; the stack stays stopped until reset".into();
                         }
                         Action::Quit => quit = true,
+                        Action::SetMode(name) => {
+                            // The mode is the trajectory's business; the jog stops first as
+                            // for any service key.
+                            jogger.halt();
+                            if let Some(v) = jogger.tick(t) {
+                                let _ = cmd_vel.publish(twist(v));
+                            }
+                            message = call_set_mode(&set_mode, name).await;
+                            print_message(&mut out, terminal, &message);
+                        }
                         Action::Call(_) | Action::PauseResume => {
                             let service = match action {
                                 Action::Call(s) => Some(s),
@@ -328,6 +371,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                                 },
                                 None => format!("pause/resume: nothing to do in {phase}"),
                             };
+                            print_message(&mut out, terminal, &message);
                         }
                     }
                 }
@@ -345,6 +389,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
             Some(received) = status_stream.next() => {
                 if let Ok((s, _)) = received {
                     phase = s.phase;
+                    mode = s.mode;
                     status_estop = s.estop;
                 }
             }
@@ -357,7 +402,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                 }
             }
             _ = display.tick() => {
-                let line = status_line(position, &phase, &jogger, estop_sent || status_estop, &message);
+                let line = status_line(position, &phase, &mode, &jogger, estop_sent || status_estop, &message);
                 if terminal {
                     let _ = write!(out, "\r\x1b[K{line}");
                 } else {
@@ -375,6 +420,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     let line = status_line(
         position,
         &phase,
+        &mode,
         &jogger,
         estop_sent || status_estop,
         &message,

@@ -55,6 +55,10 @@ pub struct BridgeConfig {
     pub reconnect_max: Duration,
     /// SCHED_FIFO priority of the serial thread (0: normal scheduling).
     pub realtime_priority: i32,
+    /// After start, a drive that has not answered yet (or is still being set up) is
+    /// reported as INFO "waiting for the drive" for this long, then as ERROR
+    /// ([`super::report::waiting_for_drive`]).
+    pub startup_grace: Duration,
 }
 
 impl Default for BridgeConfig {
@@ -75,6 +79,7 @@ impl Default for BridgeConfig {
             reconnect_min: Duration::from_millis(100),
             reconnect_max: Duration::from_secs(2),
             realtime_priority: 0,
+            startup_grace: Duration::from_secs_f64(super::report::STARTUP_GRACE_S),
         }
     }
 }
@@ -163,6 +168,13 @@ pub fn declarations() -> Vec<ParameterDeclaration> {
         ParameterDeclaration::new("realtime_priority", 0i64)
             .description("SCHED_FIFO priority of the serial thread, 1..99 (0: normal scheduling)")
             .integer_range(0, 99, 0)
+            .read_only(),
+        ParameterDeclaration::new("startup_grace", d.startup_grace.as_secs_f64())
+            .description(
+                "after start, a drive that has not answered yet is INFO 'waiting for the drive' \
+                 for this long, ERROR after it (s); one that answered and then stopped is ERROR at once",
+            )
+            .float_range(0.0, 60.0, 0.0)
             .read_only(),
     ]
 }
@@ -273,6 +285,10 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         .ok()
         .filter(|p| (0..=99).contains(p))
         .ok_or_else(|| format!("parameter 'realtime_priority': {priority} is not in 0..99"))?;
+    let startup_grace = secs(
+        "startup_grace",
+        f("startup_grace", d.startup_grace.as_secs_f64())?,
+    )?;
     Ok(BridgeConfig {
         port,
         baud_rate,
@@ -289,6 +305,7 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         reconnect_min,
         reconnect_max,
         realtime_priority,
+        startup_grace,
     })
 }
 
@@ -333,5 +350,13 @@ mod tests {
         assert!(e.contains("drive_watchdog"), "{e}");
         let e = with(&[("rs485_address", 0i64.into())]).unwrap_err();
         assert!(e.contains("rs485_address"), "{e}");
+        let e = with(&[("startup_grace", (-1.0).into())]).unwrap_err();
+        assert!(e.contains("startup_grace"), "{e}");
+        assert_eq!(
+            with(&[("startup_grace", 0.5.into())])
+                .unwrap()
+                .startup_grace,
+            Duration::from_millis(500)
+        );
     }
 }

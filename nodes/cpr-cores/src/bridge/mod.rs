@@ -20,8 +20,13 @@
 //! - drive enabled or not known yet: `SetTorques` with the fresh, saturated command, or
 //!   zero torque when it is stale, rejected or absent; its `State` reply is the joint state;
 //! - otherwise `ReadState`.
+//!
+//! Which of these states are reported as faults (ERROR) and which as the ordinary start-up
+//! or end (INFO) is in [`report`]: the drive coming up within a start-up grace, and effort
+//! commands that stop after an all-zero torque (the controller's safe stop).
 
 pub mod config;
+pub mod report;
 
 use dct0040_protocol::{NackCode, Reply, Request, StatusBits, AXES};
 use std::f64::consts::TAU;
@@ -184,6 +189,8 @@ pub struct SessionCounters {
     pub saturated_cycles: u64,
     /// Fresh → stale transitions of the command.
     pub stale_episodes: u64,
+    /// Those of them whose last command asked for torque ([`report::CommandEnd::Lost`]).
+    pub stale_lost_episodes: u64,
     /// The last `SetTorques` cycle used a stale command.
     pub stale_now: bool,
     pub nacks: u64,
@@ -350,7 +357,8 @@ impl DriveSession {
             self.config.staleness_limit_s(),
             inputs.torque_limit,
         );
-        let stale_began = self.stale.update(&used);
+        let end = report::CommandEnd::of(command.torques, command.rejected);
+        let stale_began = self.stale.update(&used, end);
         if clamped {
             self.saturated_cycles += 1;
         }
@@ -462,6 +470,7 @@ impl DriveSession {
             late_commands: self.late_commands,
             saturated_cycles: self.saturated_cycles,
             stale_episodes: self.stale.episodes,
+            stale_lost_episodes: self.stale.lost_episodes,
             stale_now: self.stale.is_stale(),
             nacks: self.nacks,
             last_nack: self.last_nack,
@@ -551,15 +560,21 @@ pub struct StaleTracker {
     stale: bool,
     /// Number of times commands went stale after having been fresh.
     pub episodes: u64,
+    /// Those of them that ended on a command asking for torque (a lost controller).
+    pub lost_episodes: u64,
 }
 
 impl StaleTracker {
-    /// Feeds the use of this cycle; returns true on a fresh → stale transition.
-    pub fn update(&mut self, used: &CommandUse) -> bool {
+    /// Feeds the use of this cycle and how the latest command would end the stream
+    /// ([`report::CommandEnd::of`]); returns true on a fresh → stale transition.
+    pub fn update(&mut self, used: &CommandUse, end: report::CommandEnd) -> bool {
         let stale = matches!(used, CommandUse::Stale);
         let onset = stale && !self.stale;
         if onset {
             self.episodes += 1;
+            if end == report::CommandEnd::Lost {
+                self.lost_episodes += 1;
+            }
         }
         self.stale = stale;
         onset
@@ -703,16 +718,19 @@ mod tests {
 
     #[test]
     fn stale_episodes_recover_by_themselves() {
+        use report::CommandEnd::{Ended, Lost};
         let mut tr = StaleTracker::default();
-        assert!(!tr.update(&CommandUse::NoneYet));
-        assert!(!tr.update(&CommandUse::Apply([0.0; 3])));
-        assert!(tr.update(&CommandUse::Stale));
-        assert!(!tr.update(&CommandUse::Stale));
+        assert!(!tr.update(&CommandUse::NoneYet, Ended));
+        assert!(!tr.update(&CommandUse::Apply([0.0; 3]), Ended));
+        assert!(tr.update(&CommandUse::Stale, Ended));
+        assert!(!tr.update(&CommandUse::Stale, Ended));
         assert!(tr.is_stale());
-        assert!(!tr.update(&CommandUse::Apply([0.0; 3])));
+        assert!(!tr.update(&CommandUse::Apply([0.0; 3]), Lost));
         assert!(!tr.is_stale());
-        assert!(tr.update(&CommandUse::Stale));
-        assert_eq!(tr.episodes, 2);
+        assert!(tr.update(&CommandUse::Stale, Lost));
+        // Only the onset's end counts: staying stale adds nothing.
+        assert!(!tr.update(&CommandUse::Stale, Lost));
+        assert_eq!((tr.episodes, tr.lost_episodes), (2, 1));
     }
 
     #[test]
@@ -1165,6 +1183,45 @@ mod tests {
         assert_eq!(c.commanded, [0.1, -0.2, 0.3]);
         assert!(!s.counters().stale_now);
         assert_eq!(s.counters().stale_episodes, 1);
+        assert_eq!(
+            s.counters().stale_lost_episodes,
+            1,
+            "stale after non-zero torque: a lost controller"
+        );
+    }
+
+    #[test]
+    fn commands_ending_on_zero_torque_go_stale_as_an_orderly_end_not_a_lost_controller() {
+        let (mut s, t) = running();
+        let with = |now, received, torques| CycleInputs {
+            command: CommandInput {
+                torques,
+                received_at: Some(received),
+                rejected: false,
+            },
+            ..at(now)
+        };
+        // The controller's last command is zero torque, then nothing (its safe stop).
+        cycle(&mut s, &with(t, t, [0.0; 3]), enabled_drive);
+        let (c, _) = cycle(&mut s, &with(t + 3.1 * PERIOD, t, [0.0; 3]), enabled_drive);
+        assert!(c.stale_began);
+        assert_eq!(c.commanded, [0.0; 3]);
+        let k = s.counters();
+        assert_eq!((k.stale_episodes, k.stale_lost_episodes), (1, 0));
+        // A new controller acts, then is lost mid-action: that episode is a lost one, and the
+        // torque is zeroed just the same.
+        let now = t + 5.0 * PERIOD;
+        let (c, _) = cycle(&mut s, &with(now, now, [0.2, 0.0, -0.1]), enabled_drive);
+        assert_eq!(c.commanded, [0.2, 0.0, -0.1]);
+        let (c, _) = cycle(
+            &mut s,
+            &with(now + 3.1 * PERIOD, now, [0.2, 0.0, -0.1]),
+            enabled_drive,
+        );
+        assert!(c.stale_began);
+        assert_eq!(c.commanded, [0.0; 3]);
+        let k = s.counters();
+        assert_eq!((k.stale_episodes, k.stale_lost_episodes), (2, 1));
     }
 
     #[test]

@@ -30,13 +30,14 @@
     turnaround: 0.0             # extra half-duplex wait before reading (s)
     rate_hz: 1000.0
     counts_per_revolution: 16384
-    command_timeout_cycles: 3   # older effort commands -> zero torque + ERROR diagnostic
+    command_timeout_cycles: 3   # older effort commands -> zero torque + ERROR diagnostic (INFO if the last was zero torque)
     torque_limit: 0.5           # per axis (N m); changeable at run time
     auto_enable: true
     drive_watchdog: 0.005       # drive-side: no SetTorques for 5 ms -> zero torque, disabled
     reconnect_min: 0.1          # backoff when the port vanishes (s)
     reconnect_max: 2.0
     realtime_priority: 0        # SCHED_FIFO priority of the serial thread (0: off)
+    startup_grace: 2.0          # a drive silent after start is INFO 'waiting for the drive' this long, then ERROR (s)
 
 /cpr/cpr_ik:
   ros__parameters:

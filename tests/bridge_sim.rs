@@ -488,6 +488,67 @@ fn a_constant_torque_moves_the_robot_as_the_model_predicts_then_stale_commands_s
 }
 
 #[test]
+fn commands_that_end_on_zero_torque_are_reported_as_an_orderly_end_not_an_error() {
+    // The controller's safe stop: its last command is zero torque, then nothing. The bridge
+    // sends zero torque as for any stale command, but reports INFO (OK on /diagnostics),
+    // so that the supervisor does not take an orderly stop for a fault.
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::new("orderly-end");
+    rig.start_sim(&[]);
+    rig.start_bridge(LOADED_HOST);
+    let lines = rig.probe(
+        &[
+            "--duration",
+            "2.5",
+            "--effort",
+            "0,0,0",
+            "--effort-start",
+            "0.8",
+            "--effort-stop",
+            "1.2",
+        ],
+        2.5,
+    );
+    let commands = diags(&lines, "effort commands");
+    let fresh_wall = commands
+        .iter()
+        .find(|d| d["message"] == "fresh effort commands")
+        .map(|d| num(&d["wall"]))
+        .unwrap_or_else(|| panic!("commands never fresh: {commands:?}"));
+    let after: Vec<&&Value> = commands
+        .iter()
+        .filter(|d| num(&d["wall"]) > fresh_wall)
+        .collect();
+    let ended = after
+        .iter()
+        .find(|d| d["values"]["stale"] == "true")
+        .unwrap_or_else(|| panic!("no stale report after the commands ended: {after:?}"));
+    assert_eq!(ended["level"], 0, "{ended}");
+    assert!(
+        ended["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("effort commands ended (last was zero torque)")),
+        "{ended}"
+    );
+    assert!(
+        after.iter().all(|d| d["level"] != 2),
+        "an ERROR after an orderly end: {after:?}"
+    );
+    assert_eq!(ended["values"]["stale_lost_episodes"], "0", "{ended}");
+    let log = rig.bridge_stderr();
+    assert!(
+        log.lines()
+            .any(|l| l.contains("[INFO]") && l.contains("effort commands ended")),
+        "{log}"
+    );
+    assert!(
+        !log.lines()
+            .any(|l| l.contains("[ERROR]") && l.contains("effort commands")),
+        "no ERROR line for an orderly end: {log}"
+    );
+}
+
+#[test]
 fn estop_zeroes_torque_and_stays_latched_until_enable() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut rig = Rig::new("estop");
@@ -607,7 +668,8 @@ fn estop_zeroes_torque_and_stays_latched_until_enable() {
 fn line_faults_and_a_disconnect_are_counted_reported_and_recovered() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut rig = Rig::new("faults");
-    // The bridge starts before the port exists: ERROR diagnostic and retries, no exit.
+    // The bridge starts before the port exists: INFO "waiting for the drive" within the
+    // start-up grace (2 s; ERROR after it), retries, no exit.
     rig.start_bridge(&["reconnect_min:=0.05", "reconnect_max:=0.4"]);
     let (probe, out) = rig.start_probe(&["--duration", "6", "--print-states"]);
     std::thread::sleep(Duration::from_millis(1500));
@@ -629,9 +691,17 @@ fn line_faults_and_a_disconnect_are_counted_reported_and_recovered() {
 
     let link = diags(&lines, "serial link");
     assert!(
+        link.iter().any(|d| d["level"] == 0
+            && d["values"]["connected"] == "false"
+            && d["message"]
+                .as_str()
+                .is_some_and(|m| m.starts_with("waiting for the drive"))),
+        "INFO (OK) while the port is missing at start-up: {link:?}"
+    );
+    assert!(
         link.iter()
             .any(|d| d["level"] == 2 && d["values"]["connected"] == "false"),
-        "ERROR while the port is missing"
+        "ERROR while the port is missing after the link was up"
     );
     let last = link.last().expect("diagnostics");
     let v = &last["values"];
@@ -666,12 +736,15 @@ fn line_faults_and_a_disconnect_are_counted_reported_and_recovered() {
     assert!(state["injected"]["disconnects"].as_u64().unwrap() >= 1);
     // Reported in the log too: an ERROR of the serial link after it had been up (its
     // message is the link's state when the report went out: "lost", "vanished", or the
-    // reconnection's "cannot open" when the report comes after the first retry).
+    // reconnection's "cannot open" when the report comes after the first retry). Up shows
+    // as the INFO "serial link: PORT at BAUD baud", or, while the injected faults go on,
+    // as the WARN of the faults counted on the open link.
     let log = rig.bridge_stderr();
     let mut up = false;
     let mut error_after_up = false;
     for line in log.lines() {
-        up |= line.contains("[INFO]") && line.contains("serial link: /");
+        up |= (line.contains("[INFO]") && line.contains("serial link: /"))
+            || (line.contains("[WARN]") && line.contains("serial link: since last report"));
         error_after_up |= up && line.contains("[ERROR]") && line.contains("serial link: ");
     }
     assert!(

@@ -148,7 +148,10 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         if s.first().is_some_and(|s| s["msg"]["mode"] == "30:2") {
             break;
         }
-        assert!(Instant::now() < deadline, "mode not 30:2 after key 2: {s:?}");
+        assert!(
+            Instant::now() < deadline,
+            "mode not 30:2 after key 2: {s:?}"
+        );
     }
 
     let start = fk(&stack);

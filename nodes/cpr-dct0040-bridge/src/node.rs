@@ -526,28 +526,33 @@ impl Reporter {
 
         self.previous = r;
         self.previous_rejected = counters.rejected;
-        for (i, text) in info.into_iter().enumerate() {
-            if text.is_none() {
-                self.info_logged[i] = false;
-            }
-            self.info[i] = text;
-        }
+        self.info = info;
         vec![link, commands, drive]
     }
 
     /// Logs the components whose level changed, as [`LevelLogGate`] allows (a worsening at
     /// once, a recovery at most once a second; the diagnostics carry the details), and
-    /// each INFO condition (start-up wait, orderly end of commands) once when it begins.
+    /// each INFO condition (start-up wait, orderly end of commands) once when it begins and
+    /// once when it ends in OK.
     fn log_changes(&mut self, log: &cpr_ros::Logger, statuses: &[Status]) {
         let now = Instant::now();
         for (index, s) in statuses.iter().enumerate().take(3) {
-            if let (Some(text), Some(logged)) = (
-                self.info.get(index).and_then(Option::as_ref),
-                self.info_logged.get_mut(index),
-            ) {
-                if !*logged {
-                    *logged = true;
-                    log.info(&format!("{}: {text}", s.component));
+            // An INFO condition is logged once when it begins; its end, when the status is
+            // then OK (the drive answered, commands flow again), once too.
+            let info = self.info.get(index).and_then(Option::as_ref);
+            if let Some(logged) = self.info_logged.get_mut(index) {
+                match info {
+                    Some(text) if !*logged => {
+                        *logged = true;
+                        log.info(&format!("{}: {text}", s.component));
+                    }
+                    None if *logged => {
+                        *logged = false;
+                        if s.level == Level::Ok {
+                            log.info(&format!("{}: {}", s.component, s.message));
+                        }
+                    }
+                    _ => {}
                 }
             }
             let recovery = self.log_gate.seen(index);

@@ -141,8 +141,9 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     std::thread::sleep(Duration::from_millis(1500)); // discovery
 
     // Key 2 selects 30:2 (/cpr/set_mode): /cpr/status says so, and so does the status line.
+    let selected = Instant::now();
     teleop.keys("2");
-    let deadline = Instant::now() + Duration::from_secs(4);
+    let deadline = selected + Duration::from_secs(4);
     loop {
         let s = stack.echo("status", "cpr_msgs/msg/CprStatus", 1, 1.0);
         if s.first().is_some_and(|s| s["msg"]["mode"] == "30:2") {

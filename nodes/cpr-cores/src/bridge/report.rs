@@ -30,7 +30,9 @@ pub fn waiting_for_drive(
     status_known: bool,
 ) -> bool {
     let in_grace = since_start_s < grace_s;
-    in_grace && !(answered_once && !status_known)
+    // Went silent after answering: not coming up any more.
+    let fell_silent = answered_once && !status_known;
+    in_grace && !fell_silent
 }
 
 /// How a stream of effort commands that went stale ended.

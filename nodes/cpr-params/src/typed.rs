@@ -47,8 +47,12 @@ impl ParamType for f64 {
     fn to_value(&self) -> ParamValue {
         ParamValue::Double(*self)
     }
+    /// A `Double` only: an `Integer` is refused, as rclcpp refuses it for a double.
     fn from_value(value: &ParamValue) -> Option<Self> {
-        value.as_f64()
+        match value {
+            ParamValue::Double(v) => Some(*v),
+            _ => None,
+        }
     }
 }
 
@@ -87,8 +91,12 @@ impl ParamType for Vec<f64> {
     fn to_value(&self) -> ParamValue {
         ParamValue::DoubleArray(self.clone())
     }
+    /// A `DoubleArray` only (an `IntegerArray` is refused, as rclcpp does).
     fn from_value(value: &ParamValue) -> Option<Self> {
-        value.as_f64_array()
+        match value {
+            ParamValue::DoubleArray(v) => Some(v.clone()),
+            _ => None,
+        }
     }
 }
 
@@ -133,7 +141,7 @@ pub fn join_doc(lines: &[&str]) -> String {
 pub fn typed_value<T: ParamType>(name: &str, value: &ParamValue) -> Result<T, String> {
     T::from_value(value).ok_or_else(|| {
         format!(
-            "parameter '{name}': expected {}, got {}",
+            "parameter '{name}' has invalid type: expected [{}] got [{}] {value}",
             T::TYPE_NAME,
             value.type_name()
         )
@@ -266,7 +274,17 @@ mod tests {
         assert_eq!((s.gain, s.count), (4.0, 3));
         let e =
             Sample::from_lookup(&|n| (n == "on").then_some(ParamValue::Integer(1))).unwrap_err();
-        assert!(e.contains("'on'") && e.contains("expected bool"), "{e}");
+        assert!(
+            e.contains("'on'") && e.contains("expected [bool] got [integer]"),
+            "{e}"
+        );
+        // As rclcpp: an integer is not a double.
+        let e =
+            Sample::from_lookup(&|n| (n == "gain").then_some(ParamValue::Integer(4))).unwrap_err();
+        assert_eq!(
+            e,
+            "parameter 'gain' has invalid type: expected [double] got [integer] 4"
+        );
         let mut s = Sample::default();
         assert_eq!(s.apply("label", &ParamValue::String("b".into())), Ok(true));
         assert_eq!(s.label, "b");

@@ -186,10 +186,12 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
     let f = |name: &str, default: f64| -> Result<f64, String> {
         match get(name) {
             None => Ok(default),
-            Some(v) => match v.as_f64() {
-                Some(x) if x.is_finite() => Ok(x),
-                _ => Err(format!("parameter '{name}': {v:?} is not a finite number")),
-            },
+            // A double only, as rclcpp: an integer is refused for a double parameter.
+            Some(ParamValue::Double(x)) if x.is_finite() => Ok(x),
+            Some(ParamValue::Integer(_)) => Err(format!(
+                "parameter '{name}' has invalid type: expected [double] got [integer]"
+            )),
+            Some(v) => Err(format!("parameter '{name}': {v:?} is not a finite number")),
         }
     };
     let i = |name: &str, default: i64| -> Result<i64, String> {
@@ -350,6 +352,8 @@ mod tests {
         assert!(e.contains("drive_watchdog"), "{e}");
         let e = with(&[("rs485_address", 0i64.into())]).unwrap_err();
         assert!(e.contains("rs485_address"), "{e}");
+        let e = with(&[("torque_limit", 1i64.into())]).unwrap_err();
+        assert!(e.contains("'torque_limit' has invalid type"), "{e}");
         let e = with(&[("startup_grace", (-1.0).into())]).unwrap_err();
         assert!(e.contains("startup_grace"), "{e}");
         assert_eq!(

@@ -599,4 +599,52 @@ mod tests {
         assert!(m.reset(8.0).is_err());
         assert!(m.reset(17.5).is_ok());
     }
+
+    /// The first time (s) the monitor trips while the bridge reports its drive link at
+    /// `level(t)` every 0.1 s (its events) and the monitor steps every 10 ms.
+    fn trip_time(level: impl Fn(f64) -> u8) -> Option<f64> {
+        let mut m = monitor();
+        for k in 0..2000 {
+            let t = k as f64 * 0.01;
+            if k % 10 == 0 {
+                m.diagnostic(t, "cpr_dct0040_bridge: serial link", level(t), "no reply");
+            }
+            if m.step(t).is_some() {
+                return Some(t);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_bridge_start_up_grace_delays_a_trip_for_a_silent_drive_by_the_grace_only() {
+        use crate::bridge::report::{waiting_for_drive, STARTUP_GRACE_S};
+        let hold = Limits::default().diagnostic_error_hold.unwrap();
+        let level = |waiting: bool| if waiting { 0 } else { 2 };
+        // A drive that never answers: INFO (OK) within the grace, ERROR after it, and the
+        // persistent ERROR trips `hold` later: grace + hold after the start, not later.
+        let never = trip_time(|t| level(waiting_for_drive(t, STARTUP_GRACE_S, false, false)))
+            .expect("a drive that never answers trips");
+        assert!(
+            (never - (STARTUP_GRACE_S + hold)).abs() < 0.02,
+            "tripped at {never} s"
+        );
+        // One that answered and went silent at 0.5 s, within the grace: ERROR at once, the
+        // trip `hold` after that.
+        let silent = trip_time(|t| {
+            let answered = t >= 0.2;
+            let status_known = (0.2..0.5).contains(&t);
+            level(waiting_for_drive(
+                t,
+                STARTUP_GRACE_S,
+                answered,
+                status_known,
+            ))
+        })
+        .expect("a drive that went silent trips");
+        assert!(
+            (silent - (0.5 + hold)).abs() < 0.02,
+            "tripped at {silent} s"
+        );
+    }
 }

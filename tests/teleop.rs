@@ -6,7 +6,7 @@
 
 use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
 use serde_json::Value;
-use std::io::{Read, Write};
+use std::io::{BufRead, Write};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
@@ -18,9 +18,24 @@ fn f(v: &Value) -> f64 {
 struct Teleop {
     child: Child,
     stdout: Option<std::thread::JoinHandle<String>>,
+    /// Each stdout line as it is printed.
+    lines: std::sync::mpsc::Receiver<String>,
 }
 
 impl Teleop {
+    /// The first line printed from now on that contains `needle`, within `timeout`.
+    fn wait_for_line(&self, needle: &str, timeout: Duration) -> Option<String> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.checked_duration_since(Instant::now())?;
+            match self.lines.recv_timeout(left) {
+                Ok(line) if line.contains(needle) => return Some(line),
+                Ok(_) => {}
+                Err(_) => return None,
+            }
+        }
+    }
+
     fn keys(&mut self, keys: &str) {
         let stdin = self.child.stdin.as_mut().expect("stdin");
         stdin.write_all(keys.as_bytes()).expect("write keys");
@@ -128,32 +143,45 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
         .stdout(Stdio::piped())
         .stderr(Stdio::null());
     let mut child = command.spawn().expect("spawn cpr-teleop");
-    let mut stdout = child.stdout.take().expect("stdout");
+    let stdout = child.stdout.take().expect("stdout");
+    let (line_tx, lines) = std::sync::mpsc::channel();
     let reader = std::thread::spawn(move || {
         let mut s = String::new();
-        let _ = stdout.read_to_string(&mut s);
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = line_tx.send(line.clone());
+            s.push_str(&line);
+            s.push('\n');
+        }
         s
     });
     let mut teleop = Teleop {
         child,
         stdout: Some(reader),
+        lines,
     };
     std::thread::sleep(Duration::from_millis(1500)); // discovery
 
-    // Key 2 selects 30:2 (/cpr/set_mode): /cpr/status says so, and so does the status line.
+    // Key 2 selects 30:2 (/cpr/set_mode): the tool prints the trajectory's answer, and its
+    // status line then shows the mode /cpr/status reports.
     let selected = Instant::now();
     teleop.keys("2");
-    let deadline = selected + Duration::from_secs(4);
-    loop {
-        let s = stack.echo("status", "cpr_msgs/msg/CprStatus", 1, 1.0);
-        if s.first().is_some_and(|s| s["msg"]["mode"] == "30:2") {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "mode not 30:2 after key 2: {s:?}"
-        );
-    }
+    let answer = teleop.wait_for_line("set_mode 30:2", Duration::from_secs(5));
+    assert!(
+        answer.as_deref() == Some("set_mode 30:2: mode 30:2"),
+        "set_mode answer: {answer:?}"
+    );
+    let status = teleop.wait_for_line("| mode 30:2 |", Duration::from_secs(3));
+    assert!(
+        status.is_some(),
+        "no status line with mode 30:2 (from /cpr/status)"
+    );
+    eprintln!(
+        "mode 30:2 in the status line {:.2} s after key 2",
+        selected.elapsed().as_secs_f64()
+    );
 
     let start = fk(&stack);
     // Down (−z) for 2 s at the default 5 mm/s; it goes on for the key timeout (0.5 s) after
@@ -279,7 +307,6 @@ fn keys_jog_the_platform_down_and_up_it_stops_and_the_estop_key_latches() {
     assert!(out.contains("IDLE") || out.contains("STOPPED"), "{out}");
     assert!(out.contains("E-STOP"), "{out}");
     assert!(out.contains("this tool's E-STOP withdrawn"), "{out}");
-    assert!(out.contains("set_mode 30:2: mode 30:2"), "{out}");
     assert!(out.contains("| mode 30:2 |"), "{out}");
     // Refused cleanly without a terminal or a pipe.
     let mut closed = stack.ns.command(binary("cpr-teleop"));

@@ -131,9 +131,15 @@ fn twist(v: Velocity) -> Twist {
     }
 }
 
-/// Calls set_mode, waiting up to 3 s (discovery included); the answer as the status text.
-async fn call_set_mode(client: &ServiceClient<SetMode>, mode: &str) -> String {
+/// Calls set_mode, waiting up to 3 s (discovery of the service included: a request sent
+/// before the server is matched would be lost); the answer as the status text.
+async fn call_set_mode(
+    graph: &ros2_client::Node,
+    client: &ServiceClient<SetMode>,
+    mode: &str,
+) -> String {
     let attempt = tokio::time::timeout(Duration::from_secs(3), async {
+        client.wait_for_service(graph).await;
         let id = client
             .async_send_request(Wire(SetModeRequest { mode: mode.into() }))
             .await
@@ -151,9 +157,14 @@ async fn call_set_mode(client: &ServiceClient<SetMode>, mode: &str) -> String {
     }
 }
 
-/// Calls a Trigger service, waiting up to 3 s (discovery included).
-async fn call(client: &ServiceClient<Trigger>, service: Service) -> String {
+/// Calls a Trigger service, waiting up to 3 s (discovery of the service included).
+async fn call(
+    graph: &ros2_client::Node,
+    client: &ServiceClient<Trigger>,
+    service: Service,
+) -> String {
     let attempt = tokio::time::timeout(Duration::from_secs(3), async {
+        client.wait_for_service(graph).await;
         let id = client
             .async_send_request(Wire(TriggerRequest::default()))
             .await
@@ -261,6 +272,8 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
     }
     let set_mode = node.client::<SetMode>("set_mode")?;
     let mut changes = node.take_parameter_changes().expect("taken once");
+    // The graph, to wait for a service's server before calling it.
+    let graph: &ros2_client::Node = node.inner();
 
     // Keys: a thread reads stdin (blocking) and forwards the bytes; EOF closes the channel.
     let (key_tx, mut key_rx) = tokio::sync::mpsc::unbounded_channel::<Vec<u8>>();
@@ -351,7 +364,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                             if let Some(v) = jogger.tick(t) {
                                 let _ = cmd_vel.publish(twist(v));
                             }
-                            message = call_set_mode(&set_mode, name).await;
+                            message = call_set_mode(graph, &set_mode, name).await;
                             print_message(&mut out, terminal, &message);
                         }
                         Action::Call(_) | Action::PauseResume => {
@@ -366,7 +379,7 @@ async fn run(node: &mut RosNode, input: Input) -> Result<(), StartupError> {
                             }
                             message = match service {
                                 Some(s) => match clients.iter().find(|(c, _)| *c == s) {
-                                    Some((_, client)) => call(client, s).await,
+                                    Some((_, client)) => call(graph, client, s).await,
                                     None => format!("{}: no client", s.name()),
                                 },
                                 None => format!("pause/resume: nothing to do in {phase}"),

@@ -572,8 +572,12 @@ fn estop_zeroes_torque_and_stays_latched_until_enable() {
         "2.2",
         "--print-states",
     ]);
-    std::thread::sleep(Duration::from_millis(2000));
-    let during = rig.sim_state();
+    // Between the e-stop (1.5 s of the probe's run) and the successful ~/enable (2.6 s):
+    // the drive disabled. Polled, since the probe's own start may lag on a loaded host.
+    rig.sim_state_until("enabled", Duration::from_secs(5), |s| s["enabled"] == true);
+    let during = rig.sim_state_until("disabled by the e-stop", Duration::from_secs(5), |s| {
+        s["enabled"] == false
+    });
     let lines = finish(probe, &out, 4.0);
     assert_eq!(
         during["enabled"], false,

@@ -255,7 +255,8 @@ fn a_flood_of_bad_setpoints_and_teleop_targets_leaves_compressions_undisturbed()
     ])
     .arg(&mark);
     let mut peer = ChildGuard::spawn("cyclone flood", peer);
-    let deadline = Instant::now() + Duration::from_secs(15);
+    // Python and Cyclone DDS start in about 1 s; a loaded host has taken over 15 s.
+    let deadline = Instant::now() + Duration::from_secs(60);
     while !mark.exists() {
         assert!(Instant::now() < deadline, "the flood never started");
         std::thread::sleep(Duration::from_millis(5));

@@ -600,10 +600,14 @@ impl Stack {
             let s = &m["msg"]["header"]["stamp"];
             s["sec"].as_f64().unwrap_or(0.0) + s["nanosec"].as_f64().unwrap_or(0.0) * 1e-9
         };
-        self.echo("status", "cpr_msgs/msg/CprStatus", 100_000, 1.5)
-            .into_iter()
-            .max_by(|a, b| stamp(a).total_cmp(&stamp(b)))
-            .map(|m| m["msg"].clone())
+        // Latched: a reader gets the last status as soon as it has matched the writer. On a
+        // loaded host a fresh probe's discovery can take longer than one window: try again.
+        (0..3).find_map(|_| {
+            self.echo("status", "cpr_msgs/msg/CprStatus", 100_000, 1.5)
+                .into_iter()
+                .max_by(|a, b| stamp(a).total_cmp(&stamp(b)))
+                .map(|m| m["msg"].clone())
+        })
     }
 
     /// Waits until /cpr/status reports `phase` with at least `compressions` done.

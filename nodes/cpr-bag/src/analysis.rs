@@ -6,7 +6,9 @@
 //! Time base: seconds since the bag's first message (log time). Signals use their header
 //! stamps (log time when a stamp is zero); counts, gaps and latency use log times.
 
-use crate::stats::{Envelope, Histogram, Running, Summary};
+use crate::bridge::{self, BridgeLatency, LoopLatencyReport};
+use crate::series::{self, OverlayRecorder, PoseRecorder, RobotDrawing, StrokePose};
+use crate::stats::{Envelope, Histogram, LogHistogram, Running, Summary};
 use crate::strokes::{Stroke, StrokeTracker, ONSET_BELOW_START};
 use cpr_msgs::cdr::from_payload;
 use cpr_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
@@ -29,7 +31,7 @@ pub const MIN_PAUSE_S: f64 = 1.0;
 pub const FULL_RECOIL_M: f64 = 0.001;
 /// Window after each start in which the joint errors' settling time is measured (s).
 pub const SETTLING_WINDOW_S: f64 = 2.0;
-/// Histogram of the loop latency: 20 µs bins up to 100 ms.
+/// Histogram of the recorder-observed lag: 20 µs bins up to 100 ms.
 const LATENCY_BIN_S: f64 = 20e-6;
 const LATENCY_BINS: usize = 5000;
 /// Cap on listed events (faults, warnings) and gaps per topic; beyond it they are counted.
@@ -239,8 +241,14 @@ pub struct Analyzer {
     saturated_any_s: f64,
     last_ctrl_stamp: Option<f64>,
     loop_period: Running,
-    latency: Running,
-    latency_hist: Histogram,
+    recorder_lag: Running,
+    recorder_lag_hist: Histogram,
+    recorder_lag_log: LogHistogram,
+    bridge_latency: BridgeLatency,
+    /// Log time of the first bridge `drive` status showing a reply from the drive.
+    drive_first_reply: Option<f64>,
+    /// Log time of the controller's orderly stop (its "shutting down" /rosout line).
+    controller_stop: Option<f64>,
     measurement_age: Running,
     settling: Option<SettlingWindow>,
     settling_results: Vec<Settling>,
@@ -253,6 +261,14 @@ pub struct Analyzer {
     // Plots.
     err_env: Envelope<3>,
     depth_env: Envelope<1>,
+    /// Stroke traces and poses, only for `cpr-bag plot` ([`Analyzer::for_plots`]).
+    plots: Option<Box<PlotRecorders>>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct PlotRecorders {
+    overlay: OverlayRecorder,
+    poses: PoseRecorder,
 }
 
 impl Default for Analyzer {
@@ -299,8 +315,12 @@ impl Analyzer {
             saturated_any_s: 0.0,
             last_ctrl_stamp: None,
             loop_period: Running::default(),
-            latency: Running::default(),
-            latency_hist: Histogram::new(0.0, LATENCY_BIN_S, LATENCY_BINS),
+            recorder_lag: Running::default(),
+            recorder_lag_hist: Histogram::new(0.0, LATENCY_BIN_S, LATENCY_BINS),
+            recorder_lag_log: LogHistogram::new(1e-6, 1.0, 20),
+            bridge_latency: BridgeLatency::default(),
+            drive_first_reply: None,
+            controller_stop: None,
             measurement_age: Running::default(),
             settling: None,
             settling_results: Vec::new(),
@@ -312,6 +332,17 @@ impl Analyzer {
             diag_problems: 0,
             err_env: Envelope::new(0.001, 4000),
             depth_env: Envelope::new(0.001, 4000),
+            plots: None,
+        }
+    }
+
+    /// An analyzer that also records what the per-stroke figures need: every stroke's depth
+    /// over its cycle and the joint states at its top and bottom (it decodes every joint
+    /// state, which the report alone does not).
+    pub fn for_plots() -> Self {
+        Analyzer {
+            plots: Some(Box::default()),
+            ..Analyzer::new()
         }
     }
 
@@ -378,11 +409,19 @@ impl Analyzer {
                 from_payload::<DiagnosticArray>(data).map(|m| self.on_diagnostics(t_log, m))
             }
             Role::Rosout => from_payload::<Log>(data).map(|m| self.on_rosout(t_log, m)),
-            // Joint states only for the joint names (the first message); the rest is timing.
-            Role::JointStates if self.joint_names.is_empty() => from_payload::<JointState>(data)
-                .map(|m| {
-                    self.joint_names = m.name;
-                }),
+            // Joint states only for the joint names (the first message) and the figures' poses;
+            // the rest is timing.
+            Role::JointStates if self.joint_names.is_empty() || self.plots.is_some() => {
+                from_payload::<JointState>(data).map(|m| {
+                    let t = self.signal_time(origin, &m.header.stamp, t_log);
+                    if let (Some(p), [a, b, c, ..]) = (self.plots.as_mut(), m.position.as_slice()) {
+                        p.poses.push(t, [*a, *b, *c]);
+                    }
+                    if self.joint_names.is_empty() {
+                        self.joint_names = m.name;
+                    }
+                })
+            }
             Role::JointStates | Role::Effort | Role::JointSetpoint | Role::Other => Ok(()),
         };
         if let Err(e) = result {
@@ -413,12 +452,30 @@ impl Analyzer {
             self.events_dropped += 1;
             return None;
         }
+        // The start-up wait for the drive and the stale commands after the controller's
+        // orderly stop are how a run begins and ends, not faults (see `bridge`).
+        let startup = level != "WARN"
+            && self.drive_first_reply.is_none()
+            && bridge::is_startup_wait(&message);
+        let stop = level != "WARN"
+            && self.controller_stop.is_some()
+            && bridge::is_stale_after_stop(&message);
+        let (level, note) = if stop {
+            (
+                "INFO",
+                Some("after the controller's orderly stop".to_string()),
+            )
+        } else {
+            (level, None)
+        };
         self.events.push(Event {
             t_s: t,
             source: source.to_string(),
             level: level.to_string(),
             message,
             duration_s: None,
+            note,
+            startup_wait: startup,
         });
         Some(self.events.len() - 1)
     }
@@ -534,6 +591,9 @@ impl Analyzer {
 
     fn end_session(&mut self, t: f64) {
         self.pending_status_start = None;
+        if let Some(p) = self.plots.as_mut() {
+            p.overlay.end_session();
+        }
         if let Some(mut s) = self.session.take() {
             s.tracker.finish(&mut self.strokes);
             if let Some(info) = self.sessions.last_mut() {
@@ -567,11 +627,23 @@ impl Analyzer {
         }
         if let Some(s) = self.session.as_mut() {
             let before = self.strokes.len();
+            let depth = s.tracker.start_z() - z;
+            if let Some(p) = self.plots.as_mut() {
+                p.overlay.push(t, depth);
+            }
             s.tracker.update(t, z, &mut self.strokes);
             if self.strokes.len() > before {
                 s.last_stroke = t;
+                if let Some(p) = self.plots.as_mut() {
+                    for i in before..self.strokes.len() {
+                        let k = self.strokes[i];
+                        p.overlay.stroke_found(i, &k);
+                        if let Some(tr) = p.overlay.traces().last().filter(|tr| tr.stroke == i) {
+                            p.poses.stroke_found(i, tr.t0, k.bottom);
+                        }
+                    }
+                }
             }
-            let depth = s.tracker.start_z() - z;
             self.depth_env.push(t, [depth]);
         }
     }
@@ -623,8 +695,13 @@ impl Analyzer {
         let stamp = stamp_ns(&m.header.stamp);
         if stamp != 0 {
             let lat = (log_ns as i128 - stamp) as f64 * 1e-9;
-            self.latency.push(lat);
-            self.latency_hist.push(lat);
+            self.recorder_lag.push(lat);
+            self.recorder_lag_hist.push(lat);
+            self.recorder_lag_log.push(lat);
+        }
+        // A controller answering again after its stop is running again.
+        if self.controller_stop.is_some_and(|s| t_log > s + 0.5) {
+            self.controller_stop = None;
         }
         self.measurement_age.push(m.measurement_age);
         let dt = self.last_ctrl_stamp.map(|p| t - p);
@@ -685,6 +762,10 @@ impl Analyzer {
 
     fn on_diagnostics(&mut self, t: f64, m: DiagnosticArray) {
         for s in m.status {
+            self.bridge_latency.on_status(&s);
+            if self.drive_first_reply.is_none() && bridge::drive_replied(&s) {
+                self.drive_first_reply = Some(t);
+            }
             let prev = self.diag_levels.insert(s.name.clone(), s.level);
             if s.level >= DiagnosticStatus::WARN {
                 self.diag_problems += 1;
@@ -702,6 +783,10 @@ impl Analyzer {
     }
 
     fn on_rosout(&mut self, t: f64, m: Log) {
+        self.bridge_latency.on_log(&m.msg);
+        if bridge::is_controller_stop(&m.name, &m.msg) {
+            self.controller_stop = Some(t);
+        }
         if m.level >= Log::WARN {
             self.rosout_warnings += 1;
             let level = match m.level {
@@ -747,11 +832,32 @@ impl Analyzer {
 
     /// Data for the figures.
     pub fn plot_data(&self) -> PlotData {
+        let loop_latency = self.bridge_latency.report();
+        let (traces, robot) = match &self.plots {
+            Some(p) => (
+                p.overlay.traces().to_vec(),
+                self.robot_figure(p.poses.poses(), p.overlay.traces()),
+            ),
+            None => (Vec::new(), Err("not recorded".into())),
+        };
         PlotData {
+            depth_per_stroke: series::depth_per_stroke(&self.strokes),
+            rate_per_stroke: series::rate_per_stroke(&self.strokes),
+            traces,
+            recorder_lag_markers: series::LatencyMarkers {
+                p50: self.recorder_lag_hist.quantile(0.5),
+                p99: self.recorder_lag_hist.quantile(0.99),
+            },
+            loop_latency_markers: series::LatencyMarkers {
+                p50: loop_latency.p50,
+                p99: loop_latency.p99,
+            },
+            robot,
             tracking_error: self.err_env.points(),
             depth: self.depth_env.points(),
             strokes: self.strokes.clone(),
-            latency: self.latency_hist.clone(),
+            latency: self.recorder_lag_hist.clone(),
+            latency_log: self.recorder_lag_log.clone(),
             sessions: self.sessions.clone(),
         }
     }
@@ -978,6 +1084,17 @@ impl Analyzer {
             gaps_more += t.gaps.more;
         }
         gaps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        let resolved: Vec<Event> = self.events.iter().map(|e| self.resolve(e)).collect();
+        let events = |class: &str| -> Vec<Event> {
+            resolved
+                .iter()
+                .filter(|e| match class {
+                    "ERROR" => e.level != "WARN" && e.level != "INFO",
+                    c => e.level == c,
+                })
+                .cloned()
+                .collect()
+        };
         ControlReport {
             controller_cycles: self.pos_err[0].count(),
             loop_rate_hz: self
@@ -988,37 +1105,78 @@ impl Analyzer {
             joints,
             settling: self.settling_results.clone(),
             saturation_time_s: self.saturated_any_s,
-            latency_s: LatencyReport {
-                source: "controller_state log time - header stamp (the joint state it answers)"
-                    .into(),
-                count: self.latency.count(),
-                mean: self.latency.mean(),
-                p50: self.latency_hist.quantile(0.5),
-                p99: self.latency_hist.quantile(0.99),
-                max: self.latency.max(),
-                min: self.latency.min(),
-            },
+            loop_latency_s: self.bridge_latency.report(),
+            recorder_lag_s: self.recorder_lag_report(),
             measurement_age_s: self.measurement_age.summary(),
             gaps,
             gaps_not_listed: gaps_more,
-            faults: self
-                .events
-                .iter()
-                .filter(|e| e.level != "WARN")
-                .cloned()
-                .collect(),
-            warnings: self
-                .events
-                .iter()
-                .filter(|e| e.level == "WARN")
-                .cloned()
-                .collect(),
+            faults: events("ERROR"),
+            warnings: events("WARN"),
+            info: events("INFO"),
             events_not_listed: self.events_dropped,
             diagnostics_problem_statuses: self.diag_problems,
             rosout_warnings: self.rosout_warnings,
         }
     }
 }
+
+impl Analyzer {
+    /// The robot at the top and the bottom of the stroke of median depth, drawn from the
+    /// prototype model (`RobotModel::prototype`, paper Tables I–II) at the measured joints.
+    fn robot_figure(
+        &self,
+        poses: &[StrokePose],
+        traces: &[series::StrokeTrace],
+    ) -> Result<RobotFigure, String> {
+        let pose = series::typical_pose(poses, &self.strokes)
+            .ok_or_else(|| "no stroke with joint states".to_string())?;
+        let stroke = self.strokes[pose.stroke];
+        let start_z = self
+            .sessions
+            .get(stroke.session)
+            .map(|s| s.start_z_m)
+            .unwrap_or(f64::NAN);
+        let depth0 = traces
+            .iter()
+            .find(|t| t.stroke == pose.stroke)
+            .map(|t| t.depth0)
+            .unwrap_or(0.0);
+        let model = cpr_model::RobotModel::prototype();
+        Ok(RobotFigure {
+            pose,
+            top: series::robot_drawing(&model, &pose.top.1)?,
+            bottom: series::robot_drawing(&model, &pose.bottom.1)?,
+            measured_z: (start_z - depth0, start_z - stroke.depth),
+        })
+    }
+
+    /// An event as the report lists it: a start-up wait for the drive is INFO once the drive
+    /// did reply (a drive that never answers stays a fault).
+    fn resolve(&self, e: &Event) -> Event {
+        let mut e = e.clone();
+        if e.startup_wait && self.drive_first_reply.is_some() {
+            e.level = "INFO".into();
+            e.note = Some("start-up: before the drive's first reply".into());
+        }
+        e
+    }
+
+    /// `recorder_lag_s`: bag log time of /cpr/controller_state − its header stamp.
+    fn recorder_lag_report(&self) -> RecorderLagReport {
+        RecorderLagReport {
+            source: RECORDER_LAG_SOURCE.into(),
+            count: self.recorder_lag.count(),
+            mean: self.recorder_lag.mean(),
+            p50: self.recorder_lag_hist.quantile(0.5),
+            p99: self.recorder_lag_hist.quantile(0.99),
+            max: self.recorder_lag.max(),
+            min: self.recorder_lag.min(),
+        }
+    }
+}
+
+/// What `recorder_lag_s` measures.
+pub const RECORDER_LAG_SOURCE: &str = "recorder-observed lag: joint state stamp -> the controller's answer (/cpr/controller_state, published with the effort command) arriving at the recorder (bag log time - header stamp)";
 
 fn level_name(level: u8) -> &'static str {
     match level {
@@ -1029,13 +1187,36 @@ fn level_name(level: u8) -> &'static str {
     }
 }
 
+/// The robot figure's data: the typical stroke's measured joints, the drawings FK gives for
+/// them, and the platform heights measured at the same times (/cpr/platform_position).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotFigure {
+    pub pose: StrokePose,
+    pub top: RobotDrawing,
+    pub bottom: RobotDrawing,
+    /// Measured platform z at the top and at the bottom (m).
+    pub measured_z: (f64, f64),
+}
+
 /// Figures' data.
 #[derive(Debug, Clone)]
 pub struct PlotData {
+    pub depth_per_stroke: Vec<series::StrokePoint>,
+    pub rate_per_stroke: Vec<series::StrokePoint>,
+    pub traces: Vec<series::StrokeTrace>,
+    /// p50, p99 of the recorder-observed lag (the report's `recorder_lag_s`).
+    pub recorder_lag_markers: series::LatencyMarkers,
+    /// p50, p99 of the bridge's loop latency (the report's `loop_latency_s`).
+    pub loop_latency_markers: series::LatencyMarkers,
+    /// The robot at a typical stroke's top and bottom, or why there is none.
+    pub robot: Result<RobotFigure, String>,
     pub tracking_error: Vec<(f64, [(f64, f64); 3])>,
     pub depth: Vec<(f64, [(f64, f64); 1])>,
     pub strokes: Vec<Stroke>,
+    /// Recorder-observed lag, linear bins (the `latency` figure).
     pub latency: Histogram,
+    /// The same lag in logarithmic bins (the `latency_log` figure).
+    pub latency_log: LogHistogram,
     pub sessions: Vec<SessionInfo>,
 }
 
@@ -1147,12 +1328,16 @@ pub struct ControlReport {
     pub joints: Vec<JointReport>,
     pub settling: Vec<Settling>,
     pub saturation_time_s: f64,
-    pub latency_s: LatencyReport,
+    /// The bridge's loop latency (see [`crate::bridge`]).
+    pub loop_latency_s: LoopLatencyReport,
+    pub recorder_lag_s: RecorderLagReport,
     pub measurement_age_s: Summary,
     pub gaps: Vec<Gap>,
     pub gaps_not_listed: u64,
     pub faults: Vec<Event>,
     pub warnings: Vec<Event>,
+    /// Bridge errors that are the normal start or end of a run (see [`crate::bridge`]).
+    pub info: Vec<Event>,
     pub events_not_listed: u64,
     pub diagnostics_problem_statuses: u64,
     pub rosout_warnings: u64,
@@ -1176,7 +1361,7 @@ pub struct Settling {
 }
 
 #[derive(Debug, Clone, Serialize)]
-pub struct LatencyReport {
+pub struct RecorderLagReport {
     pub source: String,
     pub count: u64,
     pub mean: Option<f64>,
@@ -1200,6 +1385,10 @@ pub struct Event {
     pub level: String,
     pub message: String,
     pub duration_s: Option<f64>,
+    /// Why an event is INFO (`null` otherwise).
+    pub note: Option<String>,
+    #[serde(skip)]
+    pub startup_wait: bool,
 }
 
 #[cfg(test)]
@@ -1275,8 +1464,8 @@ mod tests {
         }
         assert!((k.joints[0].saturation_time_s - p.saturated_s).abs() < 0.002);
         assert_eq!(k.joints[1].saturation_time_s, 0.0);
-        assert!((k.latency_s.mean.unwrap() - p.latency_s).abs() < 1e-6);
-        assert!((k.latency_s.p50.unwrap() - p.latency_s).abs() < 2.0 * LATENCY_BIN_S);
+        assert!((k.recorder_lag_s.mean.unwrap() - p.latency_s).abs() < 1e-6);
+        assert!((k.recorder_lag_s.p50.unwrap() - p.latency_s).abs() < 2.0 * LATENCY_BIN_S);
         assert!((k.loop_rate_hz.unwrap() - 1000.0).abs() < 5.0);
         // Settling: offset·e^(−t/τ) falls inside 1.2 × the sinusoid's envelope at about
         // τ·ln(offset / (0.2 a)) = 0.14 s.

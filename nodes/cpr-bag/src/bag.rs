@@ -116,7 +116,11 @@ pub fn for_each(
 
 /// Feeds a whole bag into an [`Analyzer`].
 pub fn analyse(path: &Path) -> Result<(Analyzer, Pass), Failure> {
-    let mut a = Analyzer::new();
+    analyse_with(path, Analyzer::new())
+}
+
+/// [`analyse`] with the given analyzer (e.g. [`Analyzer::for_plots`]).
+pub fn analyse_with(path: &Path, mut a: Analyzer) -> Result<(Analyzer, Pass), Failure> {
     let pass = for_each(path, "reading", |m| {
         a.feed(&m.topic.name, &m.topic.type_name, m.log_time_ns, &m.data);
         Ok(())

@@ -3,7 +3,7 @@
 //! ```text
 //! cpr-bag info   BAG [--json]            files, duration, topics, types, counts, sizes
 //! cpr-bag report BAG [--json]            CPR review and control view
-//! cpr-bag plot   BAG [--out DIR]         tracking_error, depth, rate, latency (.png + .svg)
+//! cpr-bag plot   BAG [--out DIR]         figures (.png + .svg), see [`plot`]
 //! cpr-bag export BAG [--out DIR] [--topic T]...   one CSV per topic
 //! cpr-bag recover BAG [--json]           rewrites a bag whose recorder died
 //! cpr-bag play   BAG [--rate R] [--loop] [--topic T]... [--delay S] [--clock [HZ]] [--ros-args ...]
@@ -53,26 +53,38 @@
 //!     `[3]`, `band_rad` `[3]` — the time after the start until |θd − θ| stays within the
 //!     band 1.2 × its maximum over the second half of a 2 s window
 //!   - `saturation_time_s` (any joint)
-//!   - `latency_s`: `source`, `count`, `mean`, `p50`, `p99`, `min`, `max` (log time of
-//!     /cpr/controller_state − its stamp, which is the stamp of the joint state it answers)
+//!   - `loop_latency_s`: the bridge's loop latency, joint state published → the effort
+//!     command computed from it received by the bridge (the figure of its `loop over …`
+//!     line and /diagnostics, [`bridge`]): `source` (`bridge_summary`, `bridge_diagnostics`,
+//!     `none`), `count` (samples, from the summary line), `windows`, `p50`, `p99`, `max`
+//!   - `recorder_lag_s`: recorder-observed lag, joint state stamp → the controller's answer
+//!     (/cpr/controller_state, published with the effort command) arriving at the recorder
+//!     (log time − header stamp; includes the recorder's own delay): `source`, `count`,
+//!     `mean`, `p50`, `p99`, `min`, `max`
 //!   - `measurement_age_s`: `count`, `mean`, `sd`, `min`, `max` (as the controller reports it)
 //!   - `gaps[]`: `topic`, `t_s`, `duration_s` (loop topics; an interval over 5× the topic's
 //!     median interval, at least 5 ms), `gaps_not_listed`
-//!   - `faults[]`, `warnings[]`: `t_s`, `source` (`controller_state`, `status`,
-//!     `diagnostics`, `rosout`), `level`, `message`, `duration_s`; `events_not_listed`,
+//!   - `faults[]`, `warnings[]`, `info[]`: `t_s`, `source` (`controller_state`, `status`,
+//!     `diagnostics`, `rosout`), `level`, `message`, `duration_s`, `note`; `info[]` holds
+//!     the bridge errors that are how a run starts and ends (the wait for the drive's first
+//!     reply, when the drive did reply; stale effort commands after the controller's
+//!     orderly stop), `note` says which; `events_not_listed`,
 //!     `diagnostics_problem_statuses`, `rosout_warnings`
 //!
 //! # Modules
-//! [`analysis`] (streaming accumulators, the report), [`strokes`] (stroke timing around
+//! [`analysis`] (streaming accumulators, the report), [`bridge`] (the bridge's loop
+//! latency and start/stop events), [`series`] (the figures' data), [`strokes`] (stroke timing around
 //! `cpr_model`'s `StrokeMeter`), [`stats`], [`bag`] (one pass over a bag with a progress
 //! bar), [`plot`], [`export`], [`player`] (where `cpr-play` is), [`synth`] (synthetic sessions with known truth, for tests
 //! and benchmarks).
 
 pub mod analysis;
 pub mod bag;
+pub mod bridge;
 pub mod export;
 pub mod player;
 pub mod plot;
+pub mod series;
 pub mod stats;
 pub mod strokes;
 pub mod synth;

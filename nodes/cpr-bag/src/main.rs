@@ -386,7 +386,7 @@ fn report(path: &Path, json: bool) -> Outcome {
 }
 
 fn plot_cmd(path: &Path, dir: &Path) -> Outcome {
-    let (a, pass) = bag::analyse(path)?;
+    let (a, pass) = bag::analyse_with(path, cpr_bag::analysis::Analyzer::for_plots())?;
     let files = plot::write_all(dir, &a.plot_data()).map_err(Failure::Output)?;
     for f in files {
         println!("{}", f.display());
@@ -552,13 +552,31 @@ fn print_text(b: &BagReport) {
         "  saturation:       {:.3} s (any joint)",
         k.saturation_time_s
     );
+    let l = &k.loop_latency_s;
+    let from = match l.source.as_str() {
+        "bridge_summary" => format!(
+            "{} samples, the bridge's shutdown line",
+            l.count.unwrap_or(0)
+        ),
+        "bridge_diagnostics" => format!(
+            "{} windows of the bridge's /diagnostics; p50: median of the windows",
+            l.windows
+        ),
+        _ => "not in the bag: no bridge /diagnostics or shutdown line".to_string(),
+    };
     println!(
-        "  latency:          mean {} ms, p50 {} ms, p99 {} ms, max {} ms ({} cycles)",
-        opt(k.latency_s.mean, 1e3, 3),
-        opt(k.latency_s.p50, 1e3, 3),
-        opt(k.latency_s.p99, 1e3, 3),
-        opt(k.latency_s.max, 1e3, 3),
-        k.latency_s.count
+        "  loop latency:     p50 {} µs, p99 {} µs, max {} µs ({from}; joint state published -> effort command received by the bridge)",
+        opt(l.p50, 1e6, 0),
+        opt(l.p99, 1e6, 0),
+        opt(l.max, 1e6, 0),
+    );
+    println!(
+        "  recorder lag:     mean {} ms, p50 {} ms, p99 {} ms, max {} ms ({} cycles; joint state stamp -> controller_state at the recorder)",
+        opt(k.recorder_lag_s.mean, 1e3, 3),
+        opt(k.recorder_lag_s.p50, 1e3, 3),
+        opt(k.recorder_lag_s.p99, 1e3, 3),
+        opt(k.recorder_lag_s.max, 1e3, 3),
+        k.recorder_lag_s.count
     );
     println!(
         "  gaps:             {}",
@@ -586,6 +604,16 @@ fn print_text(b: &BagReport) {
         );
     }
     println!("  warnings:         {}", k.warnings.len());
+    println!("  info events:      {}", k.info.len());
+    for f in k.info.iter().take(20) {
+        println!(
+            "    at {:.3} s {}: {} ({})",
+            f.t_s,
+            f.source,
+            f.message,
+            f.note.as_deref().unwrap_or("")
+        );
+    }
     println!();
     println!("Topics");
     for t in &r.topics {

@@ -139,6 +139,57 @@ impl Histogram {
     }
 }
 
+/// Counts in logarithmic bins: `per_decade` bins per factor of 10 from `lo` to `hi`
+/// (values ≤ 0 or below `lo` in `under`, at or above `hi` in `over`). For a latency whose
+/// tail spans decades, which a linear axis hides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogHistogram {
+    pub lo: f64,
+    pub per_decade: usize,
+    pub counts: Vec<u64>,
+    pub under: u64,
+    pub over: u64,
+}
+
+impl LogHistogram {
+    pub fn new(lo: f64, hi: f64, per_decade: usize) -> Self {
+        let bins = ((hi / lo).log10() * per_decade as f64).ceil().max(1.0) as usize;
+        LogHistogram {
+            lo,
+            per_decade: per_decade.max(1),
+            counts: vec![0; bins],
+            under: 0,
+            over: 0,
+        }
+    }
+
+    /// Lower and upper edge of bin `i`: lo·10^(i/per_decade) … lo·10^((i+1)/per_decade).
+    pub fn edges(&self, i: usize) -> (f64, f64) {
+        let e = |k: usize| self.lo * 10f64.powf(k as f64 / self.per_decade as f64);
+        (e(i), e(i + 1))
+    }
+
+    pub fn push(&mut self, x: f64) {
+        if x.is_nan() {
+            return;
+        }
+        if x < self.lo {
+            self.under += 1;
+            return;
+        }
+        let k = ((x / self.lo).log10() * self.per_decade as f64).floor();
+        if k >= self.counts.len() as f64 {
+            self.over += 1;
+        } else {
+            self.counts[k as usize] += 1;
+        }
+    }
+
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum::<u64>() + self.under + self.over
+    }
+}
+
 /// Min/max envelope of `N` channels over time in at most `cap` bins: when time runs past
 /// the last bin, neighbouring bins merge and the width doubles. Memory is O(cap).
 #[derive(Debug, Clone)]
@@ -222,6 +273,26 @@ impl<const N: usize> Envelope<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_bins_hold_each_value_between_their_edges() {
+        let mut h = LogHistogram::new(1e-6, 1.0, 20);
+        assert_eq!(h.counts.len(), 120);
+        let values = [2.31e-4, 4.12e-4, 1.873e-3, 0.5, 1e-6];
+        for v in values {
+            h.push(v);
+            let i = h.counts.iter().position(|&c| c > 0).unwrap();
+            let (a, b) = h.edges(i);
+            assert!(a <= v * (1.0 + 1e-12) && v < b, "{v} in [{a}, {b})");
+            h.counts.iter_mut().for_each(|c| *c = 0);
+        }
+        h.push(0.0);
+        h.push(2.0);
+        assert_eq!((h.under, h.over, h.total()), (1, 1, 2));
+        // 20 bins per decade: each edge is 10^(1/20) times the previous one.
+        let (a, b) = h.edges(7);
+        assert!((b / a - 10f64.powf(0.05)).abs() < 1e-12);
+    }
 
     #[test]
     fn running_matches_closed_form() {

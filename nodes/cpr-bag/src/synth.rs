@@ -1,7 +1,8 @@
 //! Synthetic CPR sessions with known truth, for tests and benchmarks: the platform
 //! follows the trajectory node's own [`CompressionPlan`] exactly (measured = planned), the
-//! joint errors are a known decaying offset plus a sinusoid, the loop latency a known
-//! constant. Every loop topic at `loop_hz`, /cpr/status at 10 Hz, /diagnostics at 1 Hz.
+//! joint states are the prototype's inverse kinematics of the platform position (eq 1–2,
+//! `cpr_model::kinematics::screw_angles_at`), the joint errors a known decaying offset plus
+//! a sinusoid, the loop latency a known constant. Every loop topic at `loop_hz`, /cpr/status at 10 Hz, /diagnostics at 1 Hz.
 
 use cpr_cores::trajectory::compression::{
     CompressionMode, CompressionPlan, CompressionSettings, SegmentKind,
@@ -114,6 +115,7 @@ impl Truth {
 /// truth (complete strokes only).
 pub fn generate(p: &Profile, mut sink: impl FnMut(Message)) -> Truth {
     let dt = 1.0 / p.loop_hz;
+    let model = cpr_model::RobotModel::prototype();
     let start = Vector3::new(0.0, 0.0, p.start_z);
     let mut plan = CompressionPlan::new(start, p.settings, p.start_s);
     let ns = |t: f64| p.epoch_ns + (t * 1e9).round() as u64;
@@ -194,12 +196,23 @@ pub fn generate(p: &Profile, mut sink: impl FnMut(Message)) -> Truth {
             decay + p.error_amplitude_rad * (2.0 * std::f64::consts::PI * 3.0 * t + j as f64).sin()
         };
         if !in_gap {
-            let q = [z * 100.0, z * 100.0 + 0.1, z * 100.0 + 0.2];
+            let ik = |z: f64| {
+                cpr_model::kinematics::screw_angles_at(&model, &Vector3::new(0.0, 0.0, z))
+                    .expect("the synthetic strokes stay in the prototype's workspace")
+            };
+            let q = ik(z);
+            // θ̇ = θ' ż and θ̈ = θ'' ż² + θ' z̈ (θ' = dθ/dz by central differences).
+            let h = 1e-4;
+            let (up, down) = (ik(z + h), ik(z - h));
+            let d1 = (up - down) / (2.0 * h);
+            let d2 = (up - 2.0 * q + down) / (h * h);
+            let qd = d1 * vz;
+            let qdd = d2 * (vz * vz) + d1 * az;
             let js = JointState {
                 header: header.clone(),
                 name: vec!["screw_1".into(), "screw_2".into(), "screw_3".into()],
-                position: q.to_vec(),
-                velocity: vec![vz * 100.0; 3],
+                position: q.as_slice().to_vec(),
+                velocity: qd.as_slice().to_vec(),
                 effort: vec![0.1, 0.2, 0.3],
             };
             let emit = |sink: &mut dyn FnMut(Message), topic: usize, at: f64, data: Vec<u8>| {
@@ -222,9 +235,9 @@ pub fn generate(p: &Profile, mut sink: impl FnMut(Message)) -> Truth {
             let jsp = JointSetpoint {
                 header: header.clone(),
                 name: js.name.clone(),
-                position: q.to_vec(),
-                velocity: vec![vz * 100.0; 3],
-                acceleration: vec![az * 100.0; 3],
+                position: q.as_slice().to_vec(),
+                velocity: qd.as_slice().to_vec(),
+                acceleration: qdd.as_slice().to_vec(),
             };
             emit(&mut sink, 2, t, to_payload(&jsp).expect("encodes"));
             let pos = PointStamped {

@@ -96,7 +96,7 @@ fn report_json_matches_the_known_session() {
     assert_eq!(c["ventilation_pauses"]["count"], 2);
     let k = &r["control"];
     assert_eq!(k["joints"].as_array().unwrap().len(), 3);
-    assert!((f(&k["latency_s"]["mean"]) - 0.0003).abs() < 1e-6);
+    assert!((f(&k["recorder_lag_s"]["mean"]) - 0.0003).abs() < 1e-6);
     assert!((f(&k["joints"][0]["saturation_time_s"]) - 0.05).abs() < 0.002);
     let gaps = k["gaps"].as_array().unwrap();
     assert!(gaps

@@ -36,7 +36,8 @@ enum Command {
         json: bool,
     },
     /// CPR quality review (rate, depth, duty cycle, recoil, pauses, CCF) and control view
-    /// (tracking errors, settling, saturation, latency, gaps, faults).
+    /// (tracking errors, settling, saturation, the bridge's loop latency, recorder lag, gaps,
+    /// faults).
     Report {
         /// Bag directory or .mcap file.
         bag: PathBuf,
@@ -44,7 +45,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// PNG and SVG figures: tracking_error, depth, rate, latency.
+    /// PNG and SVG figures: tracking_error, depth, rate, latency, depth_per_stroke,
+    /// rate_per_stroke, stroke_overlay, latency_log, robot.
     Plot {
         /// Bag directory or .mcap file.
         bag: PathBuf,

@@ -77,9 +77,19 @@ where
                 format!("{v:.1}")
             }
         };
+        // Stroke numbers are whole numbers.
+        let integer_x = frame.x_desc == STROKE_AXIS;
+        let fmt_x = move |v: &f64| {
+            if integer_x {
+                format!("{v:.0}")
+            } else {
+                format!("{v}")
+            }
+        };
         c.configure_mesh()
             .x_desc(frame.x_desc)
             .y_desc(frame.y_desc)
+            .x_label_formatter(&fmt_x)
             .y_label_formatter(&fmt_y)
             .light_line_style(WHITE.mix(0.0))
             .label_style(("sans-serif", 14))
@@ -315,6 +325,7 @@ where
     })
 }
 
+const STROKE_AXIS: &str = "stroke number";
 const BLUE: RGBColor = RGBColor(31, 119, 180);
 const RED: RGBColor = RGBColor(214, 39, 40);
 const BAND: RGBColor = RGBColor(44, 160, 44);
@@ -340,7 +351,7 @@ where
     let y = (lo.min(band.0 - margin), hi.max(band.1 + margin));
     let frame = Frame {
         title,
-        x_desc: "stroke number",
+        x_desc: STROKE_AXIS,
         y_desc,
         x,
         y,
@@ -465,7 +476,11 @@ where
         x0 = x0.min(us(m) / 1.5);
         x1 = x1.max(us(m) * 1.5);
     }
+    // Whole decades, so that the logarithmic axis has labelled ticks.
+    let x0 = 10f64.powf(x0.log10().floor());
+    let x1 = 10f64.powf(x1.log10().ceil());
     let ymax = h.counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let ymax = 10f64.powf(ymax.log10().ceil() + 0.3);
     let text = cpr_plot::font_available("CPR_BAG_FONT", "cpr-bag");
     let mut builder = ChartBuilder::on(root);
     builder.margin(15);
@@ -479,12 +494,14 @@ where
             .y_label_area_size(80);
     }
     let mut c = builder
-        .build_cartesian_2d((x0..x1).log_scale(), (0.5..ymax * 2.0).log_scale())
+        .build_cartesian_2d((x0..x1).log_scale(), (0.5..ymax).log_scale())
         .map_err(err)?;
     if text {
         c.configure_mesh()
             .x_desc("lag (µs)")
             .y_desc("cycles")
+            .x_label_formatter(&|v| format!("{v}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .light_line_style(WHITE.mix(0.0))
             .label_style(("sans-serif", 14))
             .draw()
@@ -526,14 +543,14 @@ where
         let style = colour.stroke_width(2);
         let series = if dashed {
             c.draw_series(DashedLineSeries::new(
-                vec![(x, 0.5), (x, ymax * 2.0)],
+                vec![(x, 0.5), (x, ymax)],
                 6,
                 4,
                 style,
             ))
             .map_err(err)?
         } else {
-            c.draw_series(LineSeries::new(vec![(x, 0.5), (x, ymax * 2.0)], style))
+            c.draw_series(LineSeries::new(vec![(x, 0.5), (x, ymax)], style))
                 .map_err(err)?
         };
         if text {

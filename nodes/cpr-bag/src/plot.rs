@@ -77,15 +77,13 @@ where
                 format!("{v:.1}")
             }
         };
-        // Stroke numbers are whole numbers.
-        let integer_x = frame.x_desc == STROKE_AXIS;
-        let fmt_x = move |v: &f64| {
-            if integer_x {
-                format!("{v:.0}")
-            } else {
-                format!("{v}")
-            }
+        // Stroke numbers are whole numbers; other axes get the digits their span needs.
+        let digits = if frame.x_desc == STROKE_AXIS {
+            0
+        } else {
+            (1.0 - (x1 - x0).log10().floor()).clamp(0.0, 6.0) as usize
         };
+        let fmt_x = move |v: &f64| format!("{v:.digits$}");
         c.configure_mesh()
             .x_desc(frame.x_desc)
             .y_desc(frame.y_desc)

@@ -165,12 +165,39 @@ impl OverlayRecorder {
             // A session of one stroke: the guideline's middle rate.
             self.start_trace(i, &s, 60.0 / 110.0);
         }
+        // The last trace has no next start: it ends at the top before a stroke the meter
+        // did not count (one cut short by a stop).
+        if let Some(tr) = self.traces.last_mut() {
+            cut_at_next_descent(&mut tr.points);
+        }
         self.open = None;
         self.ring.clear();
     }
 
     pub fn traces(&self) -> &[StrokeTrace] {
         &self.traces
+    }
+}
+
+/// Cuts a trace at its top after the bottom when the depth goes down again by more than the
+/// meter's onset depth (10 mm) after it: the start of a stroke that was not counted.
+fn cut_at_next_descent(points: &mut Vec<(f64, f64)>) {
+    let Some(bottom) = points
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+        .map(|(i, _)| i)
+    else {
+        return;
+    };
+    let mut top = bottom;
+    for i in bottom..points.len() {
+        if points[i].1 < points[top].1 {
+            top = i;
+        } else if points[i].1 > points[top].1 + crate::strokes::ONSET_BELOW_START {
+            points.truncate(top + 1);
+            return;
+        }
     }
 }
 
@@ -378,6 +405,46 @@ mod tests {
                 w[1].t0
             );
         }
+    }
+
+    #[test]
+    fn the_last_trace_ends_at_the_top_before_an_uncounted_stroke() {
+        // One counted cosine stroke, then one cut short at 30 mm by a stop.
+        let depth = |t: f64| {
+            let ph = (t / 0.5).clamp(0.0, 1.6);
+            let d = 0.025 * (1.0 - (2.0 * std::f64::consts::PI * ph).cos());
+            if ph > 1.0 {
+                d.min(0.030)
+            } else {
+                d
+            }
+        };
+        let mut o = OverlayRecorder::default();
+        for i in -100..=400 {
+            o.push(i as f64 * 0.001, depth(i as f64 * 0.001));
+        }
+        let phase = 0.6f64.acos() / (2.0 * std::f64::consts::PI);
+        let s = Stroke {
+            onset: 0.5 * phase,
+            bottom: 0.25,
+            lift: Some(0.5 - 0.5 * phase),
+            depth: 0.05,
+            period: Some(0.5),
+            duty_cycle: None,
+            recoil_residual: None,
+            session: 0,
+        };
+        o.stroke_found(0, &s);
+        for i in 401..800 {
+            o.push(i as f64 * 0.001, depth(i as f64 * 0.001));
+        }
+        o.end_session();
+        let t = &o.traces()[0];
+        let end = t.points.last().unwrap();
+        assert!(
+            (end.0 - 0.5).abs() < 0.0025 && end.1.abs() < 1e-4,
+            "{end:?}"
+        );
     }
 
     #[test]

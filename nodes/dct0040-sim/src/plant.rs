@@ -128,6 +128,19 @@ pub struct Mismatch {
     pub viscous_friction: f64,
     /// Coulomb friction τ_C per axis, N·m (τ_f = τ_C tanh(θ̇ / ω_s)).
     pub coulomb_friction: f64,
+    /// Stiction τ_S ≥ τ_C per axis, N·m: the friction at rest, falling to τ_C above the
+    /// Stribeck speed (τ_f = b θ̇ + (τ_C + (τ_S − τ_C) e^(−(θ̇/ω_St)²)) tanh(θ̇ / ω_s));
+    /// 0: no stiction.
+    pub stiction: f64,
+    /// Stribeck speed ω_St, rad/s.
+    pub stribeck_speed: f64,
+    /// Time constant of the drive's current loop, s: the applied torque follows the
+    /// commanded one as a first-order lag (0: at once).
+    pub current_lag_s: f64,
+    /// Torque ripple, fraction of the applied torque: τ (1 + a sin(n θ)).
+    pub torque_ripple: f64,
+    /// Ripple periods n per screw revolution.
+    pub ripple_per_rev: f64,
 }
 
 impl Default for Mismatch {
@@ -139,11 +152,41 @@ impl Default for Mismatch {
             payload_kg: 0.0,
             viscous_friction: 0.0,
             coulomb_friction: 0.0,
+            stiction: 0.0,
+            stribeck_speed: 5.0,
+            current_lag_s: 0.0,
+            torque_ripple: 0.0,
+            ripple_per_rev: 6.0,
         }
     }
 }
 
 impl Mismatch {
+    /// A plant the controller does not know (`--plant realistic`). Each default is this
+    /// crate's choice of a plausible value for a small brushless motor on a 3 mm-lead screw
+    /// (the model's thread friction, eq 20, is already in the controller's model; these come
+    /// on top):
+    /// - viscous friction b = 2e-5 N·m·s/rad (bearings, seals: 8 mN·m at 400 rad/s, the
+    ///   screw speed of a 53 mm stroke at 102 /min);
+    /// - Coulomb friction τ_C = 0.01 N·m (2 % of the 0.5 N·m torque limit) and stiction
+    ///   τ_S = 0.015 N·m with a Stribeck speed of 5 rad/s;
+    /// - a current loop of 0.2 ms time constant (≈ 800 Hz bandwidth);
+    /// - torque ripple of 2 %, 6 periods per revolution.
+    ///
+    /// The encoder is quantised to the drive's counts (16 384 a revolution) in every plant.
+    pub fn realistic() -> Self {
+        Mismatch {
+            viscous_friction: 2e-5,
+            coulomb_friction: 0.01,
+            stiction: 0.015,
+            stribeck_speed: 5.0,
+            current_lag_s: 2e-4,
+            torque_ripple: 0.02,
+            ripple_per_rev: 6.0,
+            ..Mismatch::default()
+        }
+    }
+
     /// Parses `platform_mass=1.2,nut_mass=0.8,leg_mass=1,payload_kg=0.5,
     /// viscous_friction=1e-6,coulomb_friction=1e-3` (any subset; mass entries are factors).
     pub fn parse(spec: &str) -> Result<Self, String> {
@@ -172,10 +215,16 @@ impl Mismatch {
                 "payload_kg" => &mut self.payload_kg,
                 "viscous_friction" => &mut self.viscous_friction,
                 "coulomb_friction" => &mut self.coulomb_friction,
+                "stiction" => &mut self.stiction,
+                "stribeck_speed" => &mut self.stribeck_speed,
+                "current_lag_s" => &mut self.current_lag_s,
+                "torque_ripple" => &mut self.torque_ripple,
+                "ripple_per_rev" => &mut self.ripple_per_rev,
                 other => {
                     return Err(format!(
                         "unknown key `{other}` (platform_mass, nut_mass, leg_mass, payload_kg, \
-                         viscous_friction, coulomb_friction)"
+                         viscous_friction, coulomb_friction, stiction, stribeck_speed, \
+                         current_lag_s, torque_ripple, ripple_per_rev)"
                     ))
                 }
             };
@@ -295,7 +344,20 @@ pub struct Plant {
     /// M, c, G, J at the state after the last step (θ, θ̇): the first RK4 stage of the next
     /// step and the queries between steps use them instead of evaluating them again.
     current: Option<CachedDynamics>,
+    /// The chest as it is now (the configured one after `chest_compressions`).
+    chest: Option<ChestModel>,
+    /// Compressions of the chest so far: a press past [`COMPRESSION_COUNT_DEPTH`] and back
+    /// above [`COMPRESSION_RELEASE_DEPTH`] counts one (for [`crate::chest::Softening`]).
+    chest_compressions: u32,
+    chest_pressed: bool,
+    /// Torque the motors apply (the commanded one through the current loop's lag), N·m.
+    applied: Vector3<f64>,
 }
+
+/// Platform depth into the chest (m) past which a press counts as a compression.
+pub const COMPRESSION_COUNT_DEPTH: f64 = 0.020;
+/// Depth (m) above which a counted press has been released.
+pub const COMPRESSION_RELEASE_DEPTH: f64 = 0.005;
 
 fn solve_reduced(
     mass: &Matrix3<f64>,
@@ -347,6 +409,10 @@ impl Plant {
             fault: None,
             last: None,
             current: None,
+            chest: config.chest,
+            chest_compressions: 0,
+            chest_pressed: false,
+            applied: Vector3::zeros(),
         };
         plant.update_locks();
         Ok(plant)
@@ -370,6 +436,9 @@ impl Plant {
     /// Replaces the chest (None: no contact).
     pub fn set_chest(&mut self, chest: Option<ChestModel>) {
         self.config.chest = chest;
+        self.chest = chest;
+        self.chest_compressions = 0;
+        self.chest_pressed = false;
         self.last = None;
     }
 
@@ -470,7 +539,7 @@ impl Plant {
     /// Chest force on the platform along +z now, N (0 without a chest or out of contact).
     pub fn chest_force(&self) -> f64 {
         match (
-            self.config.chest,
+            self.chest,
             self.platform_position(),
             self.platform_velocity(),
         ) {
@@ -481,7 +550,7 @@ impl Plant {
 
     /// Chest depth D now, m (None without a chest).
     pub fn chest_depth(&self) -> Option<f64> {
-        match (self.config.chest, self.platform_position()) {
+        match (self.chest, self.platform_position()) {
             (Some(c), Some(p)) => Some(c.depth(p.z)),
             _ => None,
         }
@@ -497,7 +566,6 @@ impl Plant {
                     kinetic: kinetic_energy(&self.model, &(self.rates * k), &d.platform_velocity),
                     potential: potential_energy(&self.model, &d.configuration),
                     chest_elastic: self
-                        .config
                         .chest
                         .map(|c| c.elastic_energy(c.depth(p.z)))
                         .unwrap_or(0.0),
@@ -526,11 +594,36 @@ impl Plant {
 
     fn friction(&self, rates: &Vector3<f64>) -> Vector3<f64> {
         let m = &self.config.mismatch;
-        if m.viscous_friction == 0.0 && m.coulomb_friction == 0.0 {
+        if m.viscous_friction == 0.0 && m.coulomb_friction == 0.0 && m.stiction == 0.0 {
             return Vector3::zeros();
         }
         let ws = self.config.coulomb_velocity_scale.max(1e-9);
-        rates.map(|w| m.viscous_friction * w + m.coulomb_friction * (w / ws).tanh())
+        let (tc, ts, wst) = (m.coulomb_friction, m.stiction, m.stribeck_speed.max(1e-9));
+        rates.map(|w| {
+            let stribeck = if ts > tc {
+                (ts - tc) * (-(w / wst).powi(2)).exp()
+            } else {
+                0.0
+            };
+            m.viscous_friction * w + (tc + stribeck) * (w / ws).tanh()
+        })
+    }
+
+    /// The motor torque on the mechanism at screw angles θ: the applied torque with its
+    /// ripple (the commanded one at once without a current lag).
+    fn motor_torque(&self, angles: &Vector3<f64>) -> Vector3<f64> {
+        let m = &self.config.mismatch;
+        let base = if m.current_lag_s > 0.0 {
+            self.applied
+        } else {
+            self.torque
+        };
+        if m.torque_ripple == 0.0 {
+            return base;
+        }
+        Vector3::from_fn(|i, _| {
+            base[i] * (1.0 + m.torque_ripple * (m.ripple_per_rev * angles[i]).sin())
+        })
     }
 
     fn derivative(
@@ -550,7 +643,7 @@ impl Plant {
         let k = self.model.nut_travel_per_radian;
         let p = d.configuration.platform_position;
         let v = d.platform_velocity;
-        let (chest_force, chest_torque, p_chest_diss) = match self.config.chest {
+        let (chest_force, chest_torque, p_chest_diss) = match self.chest {
             Some(c) if c.depth(p.z) > 0.0 => {
                 let depth = c.depth(p.z);
                 let f = c.force(depth, -v.z);
@@ -560,14 +653,15 @@ impl Plant {
             _ => (0.0, Vector3::zeros(), 0.0),
         };
         let friction = self.friction(&rates);
-        let rhs = self.torque - friction + chest_torque - d.bias;
+        let motor = self.motor_torque(angles);
+        let rhs = motor - friction + chest_torque - d.bias;
         let acceleration = solve_reduced(&d.mass, &rhs, held)?;
         Ok(Derivative {
             acceleration,
             platform_position: p,
             platform_velocity: v,
             chest_force,
-            p_motor: k / r * rates.dot(&self.torque),
+            p_motor: k / r * rates.dot(&motor),
             p_friction: -k / r * rates.dot(&friction),
             p_chest: chest_force * v.z,
             p_chest_diss,
@@ -694,6 +788,32 @@ impl Plant {
         self.at_stop = at;
     }
 
+    /// Counts a compression when a press past [`COMPRESSION_COUNT_DEPTH`] is released, and
+    /// softens the chest by it.
+    fn count_compression(&mut self, platform_z: f64) {
+        let Some(configured) = self.config.chest else {
+            return;
+        };
+        let depth = configured.depth(platform_z);
+        if !self.chest_pressed && depth > COMPRESSION_COUNT_DEPTH {
+            self.chest_pressed = true;
+        } else if self.chest_pressed && depth < COMPRESSION_RELEASE_DEPTH {
+            self.chest_pressed = false;
+            self.chest_compressions += 1;
+            self.chest = Some(configured.after_compressions(self.chest_compressions));
+        }
+    }
+
+    /// Compressions the chest has had (module docs of [`crate::chest`]).
+    pub fn chest_compressions(&self) -> u32 {
+        self.chest_compressions
+    }
+
+    /// The chest as it is now (softened by the compressions so far).
+    pub fn chest(&self) -> Option<ChestModel> {
+        self.chest
+    }
+
     /// One fixed step of [`PLANT_DT`].
     pub fn step(&mut self) {
         self.step_by(PLANT_DT);
@@ -705,6 +825,17 @@ impl Plant {
             return;
         }
         self.update_locks();
+        let lag = self.config.mismatch.current_lag_s;
+        if lag > 0.0 {
+            // Exact first-order step over h; a motor the drive switches off has no current.
+            let a = 1.0 - (-h / lag).exp();
+            self.applied += (self.torque - self.applied) * a;
+            for i in 0..3 {
+                if self.torque[i] == 0.0 && self.locked[i] {
+                    self.applied[i] = 0.0;
+                }
+            }
+        }
         let held = self.held();
         let th0 = self.angles;
         let mut w0 = self.rates;
@@ -758,6 +889,7 @@ impl Plant {
                 self.works.chest_on_platform += dw.chest_on_platform;
                 self.works.chest_dissipated += dw.chest_dissipated;
                 self.last = Some(k4);
+                self.count_compression(k4.platform_position.z);
                 self.update_end_stops();
                 match forward_terms(&self.model, &self.angles, &self.rates) {
                     Ok(d) => self.current = Some((self.angles, self.rates, d)),

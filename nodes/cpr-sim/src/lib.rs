@@ -9,10 +9,14 @@
 //!
 //! - [`options`]: what a run is (mode, duration, parameters, faults, seed, delays);
 //! - [`world`]: the event loop and the trace a run leaves;
-//! - [`bag`]: the bag of a run.
+//! - [`bag`]: the bag of a run;
+//! - [`strokes`]: compression strokes read off a run's true plant state;
+//! - [`population`]: many patients (`dct0040_sim::chest::population`), one run each.
 
 pub mod bag;
 pub mod options;
+pub mod population;
+pub mod strokes;
 pub mod world;
 
 pub use options::{Faults, Node, ScriptedEvent, SimOptions};

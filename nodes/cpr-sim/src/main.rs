@@ -1,8 +1,15 @@
 //! `cpr-sim run --mode cpr|paper-trajectory|idle --duration S [--record DIR] [--params F]
-//! [--fault SPEC] [--seed N] [--mismatch SPEC] [--chest-height Z|off] [--hop-delay DUR]`:
+//! [--fault SPEC] [--seed N] [--mismatch SPEC] [--chest PRESET|patient:K@SEED]
+//! [--chest-height Z|off] [--hop-delay DUR]`:
 //! the whole loop lock-step on a simulated clock (see the crate docs). Prints one JSON line
 //! with what happened; exit 0 when the run completes (injected faults included), 2 on bad
 //! input, 1 when the bag cannot be written.
+//!
+//! `cpr-sim population --patients N --seconds S [--seed N] [--plant ideal|realistic]
+//! [--out DIR] [--json]`: N patients drawn with the seed (`dct0040_sim::chest::population`),
+//! each run as `run --mode cpr` for S simulated seconds (`cpr_sim::population`). Prints the
+//! summary (one JSON object with `--json`, else one line per figure); `--out DIR` writes
+//! `DIR/patients.csv`.
 
 use clap::{Parser, Subcommand};
 use cpr_sim::{SimOptions, Trace};
@@ -46,12 +53,37 @@ enum Command {
         /// Plant − model differences, as dct0040-sim --mismatch (repeatable).
         #[arg(long, value_name = "SPEC")]
         mismatch: Vec<String>,
+        /// The chest: soft, average (default), stiff, softening, viscous (each optionally
+        /// +mattress), or patient:K@SEED (patient K of `population --seed SEED`).
+        #[arg(long, value_name = "PRESET")]
+        chest: Option<String>,
         /// The simulated chest's height (m, cpr_base) or `off`; default: the mode's.
         #[arg(long, value_name = "Z|off", allow_hyphen_values = true)]
         chest_height: Option<String>,
         /// One DDS hop (e.g. 100us).
         #[arg(long, value_name = "DUR")]
         hop_delay: Option<String>,
+    },
+    /// Many patients, one continuous-CPR run each.
+    Population {
+        /// How many patients to draw.
+        #[arg(long, value_name = "N")]
+        patients: usize,
+        /// Simulated seconds per patient.
+        #[arg(long, value_name = "S", allow_hyphen_values = true)]
+        seconds: f64,
+        /// Seed of the population.
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        seed: u64,
+        /// The plant behind the drive: ideal (the controller's model) or realistic.
+        #[arg(long, value_name = "ideal|realistic", default_value = "ideal")]
+        plant: String,
+        /// Write the per-patient table DIR/patients.csv.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -69,6 +101,7 @@ fn options(
     fault: &[String],
     seed: u64,
     mismatch: &[String],
+    chest: Option<String>,
     chest_height: Option<String>,
     hop_delay: Option<String>,
 ) -> Result<SimOptions, String> {
@@ -81,6 +114,9 @@ fn options(
     }
     for spec in mismatch {
         o = o.with_mismatch(spec)?;
+    }
+    if let Some(c) = chest {
+        o = o.with_chest(&c)?;
     }
     o.chest_height = match chest_height.as_deref() {
         None => None,
@@ -148,17 +184,40 @@ fn main() -> ExitCode {
             return bad_input(line.trim_start_matches("error: "));
         }
     };
-    let Command::Run {
-        mode,
-        duration,
-        record,
-        params,
-        fault,
-        seed,
-        mismatch,
-        chest_height,
-        hop_delay,
-    } = cli.command;
+    let (mode, duration, record, params, fault, seed, mismatch, chest, chest_height, hop_delay) =
+        match cli.command {
+            Command::Run {
+                mode,
+                duration,
+                record,
+                params,
+                fault,
+                seed,
+                mismatch,
+                chest,
+                chest_height,
+                hop_delay,
+            } => (
+                mode,
+                duration,
+                record,
+                params,
+                fault,
+                seed,
+                mismatch,
+                chest,
+                chest_height,
+                hop_delay,
+            ),
+            Command::Population {
+                patients,
+                seconds,
+                seed,
+                plant,
+                out,
+                json,
+            } => return population(patients, seconds, seed, &plant, out, json),
+        };
     let options = match options(
         &mode,
         duration,
@@ -167,6 +226,7 @@ fn main() -> ExitCode {
         &fault,
         seed,
         &mismatch,
+        chest,
         chest_height,
         hop_delay,
     ) {
@@ -191,4 +251,66 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+fn population(
+    patients: usize,
+    seconds: f64,
+    seed: u64,
+    plant: &str,
+    out: Option<PathBuf>,
+    json: bool,
+) -> ExitCode {
+    if patients == 0 || patients > 100_000 {
+        return bad_input(format!("--patients {patients}: must be 1 to 100000"));
+    }
+    let base = match SimOptions::new("cpr", seconds) {
+        Ok(o) => o,
+        Err(e) => return bad_input(e.replace("--duration", "--seconds")),
+    };
+    let base = match base.with_plant(plant) {
+        Ok(o) => o,
+        Err(e) => return bad_input(e),
+    };
+    if let Some(dir) = &out {
+        if dir.exists() && !dir.is_dir() {
+            return bad_input(format!("--out {}: not a directory", dir.display()));
+        }
+    }
+    let height = base.chest().unwrap_or(0.0);
+    let chests = dct0040_sim::chest::population(patients, seed, height);
+    let started = std::time::Instant::now();
+    let mut results = Vec::with_capacity(patients);
+    for (k, chest) in chests.into_iter().enumerate() {
+        match cpr_sim::population::run_patient(&base, k, chest) {
+            Ok(r) => results.push(r),
+            Err(e) => {
+                eprintln!("cpr-sim: patient {k}: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    if let Some(dir) = &out {
+        let written = std::fs::create_dir_all(dir).and_then(|_| {
+            std::fs::write(dir.join("patients.csv"), cpr_sim::population::csv(&results))
+        });
+        if let Err(e) = written {
+            eprintln!("cpr-sim: --out {}: {e}", dir.display());
+            return ExitCode::from(1);
+        }
+    }
+    let mut summary = cpr_sim::population::summary(&results);
+    summary["seconds_per_patient"] = serde_json::json!(seconds);
+    summary["seed"] = serde_json::json!(seed);
+    summary["plant"] = serde_json::json!(plant);
+    summary["wall_s"] = serde_json::json!(wall_s);
+    if json {
+        println!("{summary}");
+    } else if let Some(map) = summary.as_object() {
+        for (key, value) in map {
+            println!("{key}: {value}");
+        }
+    }
+    ExitCode::SUCCESS
 }

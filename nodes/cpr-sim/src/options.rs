@@ -2,6 +2,7 @@
 //! transport delays. Bad input: one line naming it (the command exits 2).
 
 use cpr_cores::presets::{sim_mode, SimMode};
+use dct0040_sim::chest::{population, ChestModel};
 use dct0040_sim::faults::{parse_duration, LineFaults};
 use dct0040_sim::Mismatch;
 use std::path::PathBuf;
@@ -170,6 +171,8 @@ pub struct SimOptions {
     pub hop_delay: f64,
     /// The simulated chest: overrides the mode's (`Some(None)`: free motion).
     pub chest_height: Option<Option<f64>>,
+    /// The chest's law; its contact height is the run's ([`SimOptions::chest`]).
+    pub chest_model: ChestModel,
     /// Plant − model differences (`dct0040-sim --mismatch` syntax).
     pub mismatch: Mismatch,
     /// How often the bag gets a /clock message (Hz).
@@ -198,6 +201,7 @@ impl SimOptions {
             seed: 0,
             hop_delay: 100e-6,
             chest_height: None,
+            chest_model: ChestModel::tsitlik(0.0),
             mismatch: Mismatch::default(),
             clock_rate_hz: 100.0,
         })
@@ -227,15 +231,78 @@ impl SimOptions {
         Ok(self)
     }
 
+    /// The chest: a preset (`soft`, `average`, `stiff`, `softening`, `viscous`, each
+    /// optionally `+mattress`; see `dct0040_sim::ChestModel::preset`) or `patient:K@SEED`,
+    /// patient K (from 0) of `cpr-sim population --seed SEED`.
+    pub fn with_chest(mut self, spec: &str) -> Result<SimOptions, String> {
+        self.chest_model = chest_spec(spec).map_err(|e| format!("--chest {spec}: {e}"))?;
+        Ok(self)
+    }
+
+    /// The plant behind the drive: `ideal` (the controller's model, with any `--mismatch`
+    /// given) or `realistic` (`dct0040_sim::Mismatch::realistic`).
+    pub fn with_plant(mut self, name: &str) -> Result<SimOptions, String> {
+        self.mismatch = match name.trim() {
+            "ideal" => Mismatch::default(),
+            "realistic" => Mismatch::realistic(),
+            other => return Err(format!("--plant {other}: expected ideal or realistic")),
+        };
+        Ok(self)
+    }
+
+    /// The chest model of this run with its contact height, or `None` for free motion.
+    pub fn chest_at_height(&self) -> Option<ChestModel> {
+        self.chest().map(|z| ChestModel {
+            contact_height_m: z,
+            ..self.chest_model
+        })
+    }
+
     /// The chest height of this run (m, cpr_base), or `None` for free motion.
     pub fn chest(&self) -> Option<f64> {
         self.chest_height.unwrap_or(self.mode.chest_height)
     }
 }
 
+/// Parses a chest spec (see [`SimOptions::with_chest`]); the contact height is left at 0.
+pub fn chest_spec(spec: &str) -> Result<ChestModel, String> {
+    let spec = spec.trim();
+    match spec.strip_prefix("patient:") {
+        None => ChestModel::preset(spec, 0.0),
+        Some(rest) => {
+            let parsed = rest
+                .split_once('@')
+                .and_then(|(k, seed)| Some((k.parse::<usize>().ok()?, seed.parse::<u64>().ok()?)));
+            let (k, seed) =
+                parsed.ok_or_else(|| "expected patient:K@SEED (e.g. patient:3@0)".to_string())?;
+            if k >= 1_000_000 {
+                return Err(format!("patient {k}: at most 999999"));
+            }
+            Ok(population(k + 1, seed, 0.0)[k])
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_drawn_patient_is_the_population_s_patient_at_the_run_s_height() {
+        let o = SimOptions::new("cpr", 1.0)
+            .unwrap()
+            .with_chest("patient:4@9")
+            .unwrap();
+        let c = o.chest_at_height().expect("cpr mode has a chest");
+        assert_eq!(c.contact_height_m, o.mode.chest_height.unwrap());
+        let p = population(5, 9, c.contact_height_m)[4];
+        assert_eq!(c, p);
+        let stiff = SimOptions::new("cpr", 1.0)
+            .unwrap()
+            .with_chest("stiff")
+            .unwrap();
+        assert_eq!(stiff.chest_model.linear_n_per_m, 84.3e2);
+    }
 
     #[test]
     fn fault_specs_mix_line_and_stack_events() {
@@ -263,6 +330,13 @@ mod tests {
             assert!(e.starts_with(&format!("--fault {bad}: ")), "{e}");
         }
         assert!(SimOptions::new("dance", 1.0).is_err());
+        for bad in ["squishy", "patient:x@1", "patient:3"] {
+            let e = SimOptions::new("cpr", 1.0)
+                .unwrap()
+                .with_chest(bad)
+                .unwrap_err();
+            assert!(e.starts_with(&format!("--chest {bad}: ")), "{e}");
+        }
         assert!(SimOptions::new("cpr", 0.0).is_err());
     }
 }

@@ -43,7 +43,7 @@ use cpr_msgs::{ControllerState, CprStatus, JointSetpoint, TaskSetpoint};
 use cpr_params::{ParamValue, ParameterFile, Parameters};
 use dct0040_protocol::{wire_time_s, Decoder, Reply, Request};
 use dct0040_sim::faults::{mangle, Rng};
-use dct0040_sim::{ChestModel, Device, DriveConfig, Plant, PlantConfig};
+use dct0040_sim::{Device, DriveConfig, Plant, PlantConfig};
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, BinaryHeap};
 
@@ -305,7 +305,7 @@ impl World {
         let bridge_values = node_values(&file, "cpr_dct0040_bridge");
         let config = bridge_config::from_lookup(|n| bridge_values.get(n).cloned())
             .map_err(|e| format!("{source}: /cpr/cpr_dct0040_bridge: {e}"))?;
-        let chest = options.chest().map(ChestModel::tsitlik);
+        let chest = options.chest_at_height();
         let plant = Plant::new(PlantConfig {
             params,
             mismatch: options.mismatch,
@@ -1189,8 +1189,8 @@ impl World {
     /// The chest's model force at a depth (N), if the run has a chest.
     pub fn chest_force(&self, depth: f64) -> Option<f64> {
         self.options
-            .chest()
-            .map(|z| ChestModel::tsitlik(z).elastic_force(depth))
+            .chest_at_height()
+            .map(|c| c.elastic_force(depth))
     }
 
     /// Drive time (s) of the device.

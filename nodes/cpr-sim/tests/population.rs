@@ -1,0 +1,120 @@
+//! Patients that differ (Tsitlik's β, γ drawn with Gruben's damping and Tomlinson's
+//! softening), lock-step, continuous CPR on the ideal plant: the stack compresses every
+//! patient it can to the set depth at the set rate, and a patient it cannot is reported
+//! (refused after a supervisor trip, or reduced), never counted as treated.
+
+use cpr_sim::population::{run_patient, summary, Outcome, PatientResult};
+use cpr_sim::SimOptions;
+use dct0040_sim::chest::population;
+
+/// The supervisor's force limit in params/sim.yaml (N).
+const MAX_FORCE: f64 = 1000.0;
+
+fn run_population(patients: usize, seconds: f64, seed: u64) -> Vec<PatientResult> {
+    let base = SimOptions::new("cpr", seconds).unwrap();
+    let height = base.chest().unwrap();
+    population(patients, seed, height)
+        .into_iter()
+        .enumerate()
+        .map(|(k, c)| run_patient(&base, k, c).expect("run"))
+        .collect()
+}
+
+#[test]
+fn twenty_patients_are_compressed_53mm_at_102_per_minute_or_reported() {
+    // 20 patients × 12 s: ≈ 15 strokes each, about 25 s in the dev profile.
+    let results = run_population(20, 12.0, 0);
+    let s = summary(&results);
+    println!("{s}");
+    assert_eq!(s["patients"], 20);
+    let counted = ["treated", "reduced", "refused"]
+        .iter()
+        .map(|k| s[k].as_u64().unwrap())
+        .sum::<u64>();
+    assert_eq!(counted, 20, "every patient has one outcome");
+    for r in &results {
+        let set = r.set_depth_m;
+        assert_eq!((set, r.set_rate_per_min), (0.053, 102.0), "the sim preset");
+        // What the chest needs at the set depth, elastic force alone.
+        let need = r.chest.elastic_force(set);
+        match r.outcome {
+            Outcome::Refused => assert!(
+                r.trips
+                    .iter()
+                    .any(|(_, why)| why.contains("force estimate")),
+                "patient {} refused without a force trip: {:?}",
+                r.index,
+                r.trips
+            ),
+            _ => {
+                assert!(
+                    r.depths.len() >= 15,
+                    "patient {}: {} strokes",
+                    r.index,
+                    r.depths.len()
+                );
+                assert!(r.trips.is_empty(), "patient {}: {:?}", r.index, r.trips);
+            }
+        }
+        if need < 0.9 * MAX_FORCE {
+            // Soft to stiff, within the supervisor's force limit: treated, every stroke.
+            assert_eq!(
+                r.outcome,
+                Outcome::Treated,
+                "patient {} needs {need:.0} N",
+                r.index
+            );
+            let within = r.depths_within_1mm() as f64 / r.depths.len() as f64;
+            let rate = r.rates_within_1() as f64 / r.rates.len() as f64;
+            assert!(within >= 0.99, "patient {}: {within} within 1 mm", r.index);
+            assert!(
+                rate >= 0.99,
+                "patient {}: rate {rate} within 1 /min",
+                r.index
+            );
+        }
+        if need > MAX_FORCE * 1.05 {
+            assert_ne!(
+                r.outcome,
+                Outcome::Treated,
+                "patient {} needs {need:.0} N",
+                r.index
+            );
+        }
+    }
+    assert!(s["strokes_depth_within_1mm"].as_f64().unwrap() >= 0.99);
+    assert!(s["strokes_rate_within_1"].as_f64().unwrap() >= 0.99);
+}
+
+#[test]
+fn a_chest_beyond_the_torque_limit_is_reduced_never_treated() {
+    // β = 200 N/cm, γ = 40 N/cm²: 2183 N at 53 mm, ≈ 0.67 N·m a screw statically, beyond
+    // the 0.5 N·m limit. With the supervisor's force limit raised out of the way the
+    // controller saturates and the strokes fall short.
+    let mut base = SimOptions::new("cpr", 8.0).unwrap();
+    base.params = (
+        format!(
+            "{}\n/cpr/cpr_supervisor:\n  ros__parameters:\n    max_force: 5000.0\n",
+            cpr_sim::options::SIM_PARAMS
+        ),
+        "test parameters".into(),
+    );
+    let chest = dct0040_sim::ChestModel::tsitlik(0.0).with_elastic(200e2, 40e4);
+    let r = run_patient(&base, 0, chest).unwrap();
+    eprintln!(
+        "static torque {:.3} N·m, {} strokes, depths {:?} mm, trips {:?}",
+        r.static_torque_nm,
+        r.depths.len(),
+        r.depths
+            .iter()
+            .map(|d| (d * 1e4).round() / 10.0)
+            .collect::<Vec<_>>(),
+        r.trips
+    );
+    assert!(r.static_torque_nm > 0.5, "{} N·m", r.static_torque_nm);
+    match r.outcome {
+        Outcome::Reduced => assert!(r.short_strokes() > 0),
+        Outcome::Refused => assert!(!r.trips.is_empty(), "refused silently"),
+        Outcome::Treated => panic!("a patient beyond the torque limit counted as treated"),
+    }
+}

@@ -244,7 +244,7 @@ impl SimOptions {
     pub fn with_plant(mut self, name: &str) -> Result<SimOptions, String> {
         self.mismatch = match name.trim() {
             "ideal" => Mismatch::default(),
-            "realistic" => Mismatch::realistic(),
+            "realistic" => Mismatch::parse("realistic")?,
             other => return Err(format!("--plant {other}: expected ideal or realistic")),
         };
         Ok(self)

@@ -118,3 +118,53 @@ fn a_chest_beyond_the_torque_limit_is_reduced_never_treated() {
         Outcome::Treated => panic!("a patient beyond the torque limit counted as treated"),
     }
 }
+
+#[test]
+fn a_softening_chest_is_compressed_to_depth_with_less_force_as_it_softens() {
+    // Tomlinson's softening: the plant counts the compressions and the chest loses up to
+    // 30 % of its elastic force (63 % of that after 60); the stack keeps the depth.
+    let o = SimOptions::new("cpr", 20.0)
+        .unwrap()
+        .with_chest("softening")
+        .unwrap();
+    let mut world = cpr_sim::World::new(o).unwrap();
+    world.run_until(20.0).unwrap();
+    let counted = world.device().plant().chest_compressions();
+    let done = world.compressions();
+    assert!(
+        counted.abs_diff(done) <= 1,
+        "plant counted {counted}, trajectory {done}"
+    );
+    let trace = world.finish().unwrap();
+    let (t0, z0) = cpr_sim::strokes::compressions_start(&trace).unwrap();
+    let samples: Vec<_> = trace
+        .samples
+        .iter()
+        .filter(|s| s.t >= t0)
+        .copied()
+        .collect();
+    let strokes = cpr_sim::strokes::strokes(&samples, z0);
+    assert!(strokes.len() >= 25, "{} strokes", strokes.len());
+    for s in &strokes {
+        assert!((s.depth - 0.053).abs() <= 1e-3, "{:.3} mm", s.depth * 1e3);
+    }
+    // Peak force of the first and last strokes (a window of ±0.1 s around each bottom).
+    let peak = |t: f64| {
+        samples
+            .iter()
+            .filter(|s| (s.t - t).abs() < 0.1)
+            .map(|s| s.chest_force)
+            .fold(0.0, f64::max)
+    };
+    let (first, last) = (
+        peak(strokes[0].bottom_time),
+        peak(strokes.last().unwrap().bottom_time),
+    );
+    // Elastic law after n compressions: s(n) = 1 − 0.3 (1 − e^(−n/60)).
+    let n = strokes.len() as f64;
+    let expected = 1.0 - 0.3 * (1.0 - (-(n - 1.0) / 60.0).exp());
+    eprintln!(
+        "peak force {first:.1} N → {last:.1} N after {n} strokes (elastic factor {expected:.3})"
+    );
+    assert!(last < first * (expected + 0.05) && last > first * (expected - 0.05));
+}

@@ -52,7 +52,10 @@ struct Cli {
     /// Human-chest contact height, m in cpr_base (e.g. -0.135), or `off`. Default: no chest.
     #[arg(long, value_name = "Z|off", allow_hyphen_values = true)]
     chest_height: Option<String>,
-    /// Plant − model mismatch: platform_mass=F,nut_mass=F,leg_mass=F (factors), payload_kg=KG, viscous_friction=N·m·s/rad, coulomb_friction=N·m.
+    /// The chest's law at that height: soft, average (Tsitlik's mean, the default), stiff, softening, viscous; each optionally +mattress.
+    #[arg(long, value_name = "PRESET", default_value = "average")]
+    chest: String,
+    /// Plant − model mismatch: platform_mass=F,nut_mass=F,leg_mass=F (factors), payload_kg=KG, viscous_friction=N·m·s/rad, coulomb_friction=N·m, stiction=N·m, stribeck_speed=rad/s, current_lag_s=S, torque_ripple=F, ripple_per_rev=N, or `realistic` (dct0040_sim::Mismatch::realistic).
     #[arg(long, value_name = "SPEC")]
     mismatch: Vec<String>,
     /// Self-locking model of the screws: hold (default), hold:DEADBAND_NM, power, off.
@@ -208,7 +211,7 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
                 "--chest-height {z}: must be below the base (z < 0, cpr_base frame, e.g. -0.135)"
             ))
         }
-        Some(z) => Some(ChestModel::tsitlik(z)),
+        Some(z) => Some(ChestModel::preset(&cli.chest, z).map_err(|e| format!("--chest: {e}"))?),
         None => None,
     };
     let plant = Plant::new(PlantConfig {

@@ -187,8 +187,24 @@ impl Mismatch {
         }
     }
 
+    /// Friction torque of one axis at screw rate `rate` (rad/s), N·m, with the Coulomb term
+    /// regularised over `velocity_scale` (rad/s): b θ̇ + (τ_C + (τ_S − τ_C) e^(−(θ̇/ω_St)²))
+    /// tanh(θ̇ / ω_s).
+    pub fn friction_torque(&self, rate: f64, velocity_scale: f64) -> f64 {
+        let (tc, ts) = (self.coulomb_friction, self.stiction);
+        let stribeck = if ts > tc {
+            (ts - tc) * (-(rate / self.stribeck_speed.max(1e-9)).powi(2)).exp()
+        } else {
+            0.0
+        };
+        self.viscous_friction * rate + (tc + stribeck) * (rate / velocity_scale.max(1e-9)).tanh()
+    }
+
     /// Parses `platform_mass=1.2,nut_mass=0.8,leg_mass=1,payload_kg=0.5,
-    /// viscous_friction=1e-6,coulomb_friction=1e-3` (any subset; mass entries are factors).
+    /// viscous_friction=1e-6,coulomb_friction=1e-3,stiction=..,stribeck_speed=..,
+    /// current_lag_s=..,torque_ripple=..,ripple_per_rev=..` (any subset; mass entries are
+    /// factors); the item `realistic` sets the friction, lag and ripple of
+    /// [`Mismatch::realistic`] (later items override it).
     pub fn parse(spec: &str) -> Result<Self, String> {
         let mut m = Mismatch::default();
         m.merge(spec)?;
@@ -198,6 +214,17 @@ impl Mismatch {
     /// Applies the entries of `spec` on top of `self`.
     pub fn merge(&mut self, spec: &str) -> Result<(), String> {
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            if item == "realistic" {
+                let r = Mismatch::realistic();
+                self.viscous_friction = r.viscous_friction;
+                self.coulomb_friction = r.coulomb_friction;
+                self.stiction = r.stiction;
+                self.stribeck_speed = r.stribeck_speed;
+                self.current_lag_s = r.current_lag_s;
+                self.torque_ripple = r.torque_ripple;
+                self.ripple_per_rev = r.ripple_per_rev;
+                continue;
+            }
             let Some((key, value)) = item.split_once('=') else {
                 return Err(format!("`{item}` is not KEY=VALUE"));
             };
@@ -597,27 +624,25 @@ impl Plant {
         if m.viscous_friction == 0.0 && m.coulomb_friction == 0.0 && m.stiction == 0.0 {
             return Vector3::zeros();
         }
-        let ws = self.config.coulomb_velocity_scale.max(1e-9);
-        let (tc, ts, wst) = (m.coulomb_friction, m.stiction, m.stribeck_speed.max(1e-9));
-        rates.map(|w| {
-            let stribeck = if ts > tc {
-                (ts - tc) * (-(w / wst).powi(2)).exp()
-            } else {
-                0.0
-            };
-            m.viscous_friction * w + (tc + stribeck) * (w / ws).tanh()
-        })
+        let ws = self.config.coulomb_velocity_scale;
+        rates.map(|w| m.friction_torque(w, ws))
+    }
+
+    /// Torque the motors apply now (the commanded torque through the current loop's lag,
+    /// before ripple), N·m.
+    pub fn applied_torque(&self) -> Vector3<f64> {
+        if self.config.mismatch.current_lag_s > 0.0 {
+            self.applied
+        } else {
+            self.torque
+        }
     }
 
     /// The motor torque on the mechanism at screw angles θ: the applied torque with its
     /// ripple (the commanded one at once without a current lag).
     fn motor_torque(&self, angles: &Vector3<f64>) -> Vector3<f64> {
         let m = &self.config.mismatch;
-        let base = if m.current_lag_s > 0.0 {
-            self.applied
-        } else {
-            self.torque
-        };
+        let base = self.applied_torque();
         if m.torque_ripple == 0.0 {
             return base;
         }

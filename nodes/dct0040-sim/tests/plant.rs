@@ -417,3 +417,104 @@ fn static_chest_torque_matches_a_virtual_work_balance() {
     assert!((lhs - f * dp.z).abs() < 1e-9 * (f * dp.z).abs().max(1e-12));
     assert!(f > 350.0, "{f}");
 }
+
+/// The realistic plant's terms (friction with stiction, current-loop lag, torque ripple) and
+/// a viscous chest on a mattress keep the power balance: ΔE = W_motor + W_friction + W_chest,
+/// the motor's work counted with the torque it really applies.
+#[test]
+fn realistic_plant_keeps_the_power_balance_on_a_mattress() {
+    let home = model().home_position();
+    let chest = ChestModel::preset("viscous+mattress", home.z + 0.005).unwrap();
+    let mut p = plant(PlantConfig {
+        locking: LockingMode::Off,
+        chest: Some(chest),
+        mismatch: Mismatch::realistic(),
+        end_stops: false,
+        ..PlantConfig::default()
+    });
+    let (th, _) = screw_state_at(home + Vector3::new(0.0, 0.0, 0.01), Vector3::zeros());
+    p.set_state(th, Vector3::zeros()).unwrap();
+    let e0: Energy = p.energy();
+    let mut t = 0.0;
+    let mut max_depth: f64 = 0.0;
+    while t < 1.5 {
+        let push = if t < 0.5 { -0.15 } else { 0.002 };
+        p.set_torque(Vector3::repeat(push));
+        run(&mut p, 0.001);
+        t += 0.001;
+        max_depth = max_depth.max(p.chest_depth().unwrap());
+    }
+    assert!(p.fault().is_none());
+    assert!(max_depth > 0.02, "max depth {max_depth}");
+    let e1 = p.energy();
+    let w = p.works();
+    let lhs = e1.mechanical() - e0.mechanical();
+    let rhs = w.motor + w.friction + w.chest_on_platform;
+    println!(
+        "ΔE = {lhs:.6} J, works = {rhs:.6} J, friction {:.4} J",
+        w.friction
+    );
+    assert!(
+        w.friction < -1e-3,
+        "the realistic friction does work: {}",
+        w.friction
+    );
+    assert!((lhs - rhs).abs() < 1e-6 * w.motor.abs(), "{lhs} vs {rhs}");
+    // The chest and mattress store what they were given minus the chest's damping loss.
+    let stored = e1.chest_elastic - e0.chest_elastic;
+    let on_chest = -w.chest_on_platform;
+    assert!(
+        (on_chest - stored - w.chest_dissipated).abs() < 1e-6 * on_chest.abs().max(1e-3),
+        "{on_chest} vs {stored} + {}",
+        w.chest_dissipated
+    );
+}
+
+#[test]
+fn current_loop_lag_applies_63_percent_of_a_torque_step_after_its_time_constant() {
+    let mismatch = Mismatch::realistic();
+    let mut p = plant(PlantConfig {
+        mismatch,
+        ..PlantConfig::default()
+    });
+    p.set_torque(Vector3::repeat(0.1));
+    let steps = (mismatch.current_lag_s / PLANT_DT).round() as usize;
+    assert_eq!(steps, 4, "0.2 ms is 4 plant steps");
+    for _ in 0..steps {
+        p.step();
+    }
+    let expected = 0.1 * (1.0 - (-1.0f64).exp());
+    assert!(
+        (p.applied_torque()[0] - expected).abs() < 1e-12,
+        "{}",
+        p.applied_torque()[0]
+    );
+    // The ideal plant applies it at once.
+    let mut q = plant(PlantConfig::default());
+    q.set_torque(Vector3::repeat(0.1));
+    assert_eq!(q.applied_torque(), Vector3::repeat(0.1));
+}
+
+#[test]
+fn friction_has_stiction_near_rest_and_coulomb_plus_viscous_at_speed() {
+    let m = Mismatch::realistic();
+    let ws = PlantConfig::default().coulomb_velocity_scale;
+    // At 400 rad/s (a 53 mm stroke at 102 /min): τ_C + b θ̇ = 0.01 + 0.008 N·m.
+    assert!((m.friction_torque(400.0, ws) - 0.018).abs() < 1e-12);
+    // Past the regularisation (2 ω_s) but below the Stribeck speed the dry friction is
+    // above τ_C (stiction: 0.0138 N·m); well past it, τ_C alone.
+    let dry = |w: f64| m.friction_torque(w, ws) - m.viscous_friction * w;
+    assert!(dry(2.0 * ws) > 1.3 * m.coulomb_friction && dry(2.0 * ws) < m.stiction);
+    assert!((dry(50.0) - m.coulomb_friction).abs() < 1e-12);
+    // Odd in the rate: friction opposes motion either way.
+    assert_eq!(m.friction_torque(-7.0, ws), -m.friction_torque(7.0, ws));
+    assert_eq!(Mismatch::default().friction_torque(50.0, ws), 0.0);
+    let parsed = Mismatch::parse("stiction=0.02,current_lag_s=1e-4,torque_ripple=0.05").unwrap();
+    assert_eq!(
+        (parsed.stiction, parsed.current_lag_s, parsed.torque_ripple),
+        (0.02, 1e-4, 0.05)
+    );
+    let r = Mismatch::parse("platform_mass=1.1,realistic,stiction=0.03").unwrap();
+    assert_eq!(r.platform_mass, 1.1);
+    assert_eq!((r.coulomb_friction, r.stiction), (0.01, 0.03));
+}

@@ -168,3 +168,91 @@ fn a_softening_chest_is_compressed_to_depth_with_less_force_as_it_softens() {
     );
     assert!(last < first * (expected + 0.05) && last > first * (expected - 0.05));
 }
+
+fn cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_cpr-sim"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn population_prints_one_json_object_and_writes_a_row_per_patient() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("table");
+    let o = cli(&[
+        "population",
+        "--patients",
+        "3",
+        "--seconds",
+        "4",
+        "--seed",
+        "5",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(text.trim().lines().count(), 1, "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for key in [
+        "patients",
+        "strokes",
+        "strokes_depth_within_1mm",
+        "strokes_rate_within_1",
+        "treated",
+        "reduced",
+        "refused",
+        "tracking_rms_rad",
+        "peak_force_n",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing: {v}");
+    }
+    assert_eq!(v["patients"], 3);
+    let table = std::fs::read_to_string(out.join("patients.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 4, "{table}");
+    // The rows are the seed's patients, β in N/m.
+    let chests = population(3, 5, -0.13);
+    for (row, c) in rows[1..].iter().zip(&chests) {
+        let beta: f64 = row.split(',').nth(1).unwrap().parse().unwrap();
+        assert!((beta - c.linear_n_per_m).abs() < 0.06, "{row}");
+    }
+}
+
+#[test]
+fn population_bad_input_exits_2_with_one_line() {
+    for (args, names) in [
+        (
+            &["population", "--patients", "0", "--seconds", "1"][..],
+            "--patients",
+        ),
+        (
+            &["population", "--patients", "2", "--seconds", "-1"][..],
+            "--seconds",
+        ),
+        (
+            &[
+                "population",
+                "--patients",
+                "2",
+                "--seconds",
+                "1",
+                "--plant",
+                "wobbly",
+            ][..],
+            "--plant",
+        ),
+        (
+            &["run", "--duration", "1", "--chest", "squishy"][..],
+            "--chest",
+        ),
+    ] {
+        let o = cli(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(names), "{args:?}: {err}");
+    }
+}

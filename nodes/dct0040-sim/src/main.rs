@@ -204,6 +204,7 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
                 .map_err(|_| format!("--chest-height {text}: not a number (m) or 'off'"))?,
         ),
     };
+    let chest_law = ChestModel::preset(&cli.chest, 0.0).map_err(|e| format!("--chest: {e}"))?;
     let chest = match chest_height {
         Some(z) if !z.is_finite() => return Err(format!("--chest-height {z}: not finite")),
         Some(z) if z >= 0.0 || z < -model.params.geometry.leg_length * 2.0 => {
@@ -211,7 +212,10 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
                 "--chest-height {z}: must be below the base (z < 0, cpr_base frame, e.g. -0.135)"
             ))
         }
-        Some(z) => Some(ChestModel::preset(&cli.chest, z).map_err(|e| format!("--chest: {e}"))?),
+        Some(z) => Some(ChestModel {
+            contact_height_m: z,
+            ..chest_law
+        }),
         None => None,
     };
     let plant = Plant::new(PlantConfig {

@@ -565,6 +565,7 @@ fn bad_arguments_exit_2_with_one_line() {
         run_expecting_exit_2(&["--link", l, "--chest-height", "0.1"]).contains("--chest-height")
     );
     assert!(run_expecting_exit_2(&["--link", l, "--locking", "sticky"]).contains("--locking"));
+    assert!(run_expecting_exit_2(&["--link", l, "--chest", "squishy"]).contains("--chest"));
     assert!(run_expecting_exit_2(&["--link", "/nonexistent/dir/tty"]).contains("--link"));
     let yaml = dir.path().join("bad.yaml");
     std::fs::write(

@@ -104,7 +104,7 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
     stack.start_node(
         "state-publisher",
         "cpr-state-publisher",
-        &["-p", &format!("publish_frequency:={PUBLISH_FREQUENCY}")],
+        &["-p", &format!("publish_frequency:={PUBLISH_FREQUENCY:?}")],
     );
     // Everything below joins after the publisher sent /robot_description and /tf_static.
     std::thread::sleep(Duration::from_secs(3));

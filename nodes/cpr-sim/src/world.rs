@@ -285,6 +285,19 @@ impl World {
         let (text, source) = &options.params;
         let file = ParameterFile::parse(text, source).map_err(|e| e.to_string())?;
         let robot = node_values(&file, "cpr_controller");
+        // As the nodes read them (rcl's rule): a robot parameter is a double; `5` is refused.
+        for declaration in cpr_cores::robot::robot_parameter_declarations() {
+            if let Some(value) = robot.get(&declaration.name) {
+                if value.type_name() != declaration.default.type_name() {
+                    return Err(format!(
+                        "{source}: parameter '{}' has invalid type: expected [{}] got [{}] {value}",
+                        declaration.name,
+                        declaration.default.type_name(),
+                        value.type_name()
+                    ));
+                }
+            }
+        }
         let params = RobotParams::from_lookup(|n| robot.get(n).and_then(|v| v.as_f64()))
             .map_err(|e| format!("{source}: {e}"))?;
         let model = robot_model(|n| robot.get(n).and_then(|v| v.as_f64()))

@@ -256,3 +256,25 @@ fn population_bad_input_exits_2_with_one_line() {
         assert!(err.contains(names), "{args:?}: {err}");
     }
 }
+
+/// A robot parameter written as an integer is refused as the nodes refuse it (rcl's rule:
+/// expected [double] got [integer]), not read as a double and not reported as missing.
+#[test]
+fn an_integer_for_a_double_robot_parameter_exits_2_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("params.yaml");
+    let sim = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../params/sim.yaml"
+    ))
+    .unwrap();
+    std::fs::write(&file, sim.replace("base_radius: 0.150", "base_radius: 1")).unwrap();
+    let o = cli(&["run", "--duration", "1", "--params", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("base_radius'") && err.contains("expected [double] got [integer]"),
+        "{err}"
+    );
+}

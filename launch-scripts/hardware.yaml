@@ -29,6 +29,7 @@ nodes:
     executable: cpr-ik
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 10
   - name: controller
     executable: cpr-controller
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
@@ -38,6 +39,7 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "mode:=idle"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 10
   # Safety supervisor: liveness, limits, /diagnostics → latched /cpr/estop.
   - name: supervisor
     executable: cpr-supervisor
@@ -45,6 +47,7 @@ nodes:
     ready: {log: " up", timeout: 15}
 # Every other node is critical to the loop (the default, `critical: true`): if one dies, the
 # set is stopped in the safe order below.
-# realtime_priority: the loop's processes run SCHED_FIFO (a warning without CAP_SYS_NICE).
+# realtime_priority: the loop's processes run SCHED_FIFO: serial link and controller 20, the
+# setpoint chain (trajectory, IK) 10 (a warning without CAP_SYS_NICE).
 # The supervisor first, so that the orderly stop does not trip the e-stop.
 stop_order: [supervisor, trajectory, controller, ik, bridge]

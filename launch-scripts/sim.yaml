@@ -37,6 +37,7 @@ nodes:
     executable: cpr-ik
     args: [--ros-args, --params-file, "${params}"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 10
   - name: controller
     executable: cpr-controller
     args: [--ros-args, --params-file, "${params}", -p, "kp:=${kp}", -p, "kd:=${kd}"]
@@ -46,6 +47,7 @@ nodes:
     executable: cpr-trajectory
     args: [--ros-args, --params-file, "${params}", -p, "mode:=${trajectory_mode}", -p, "auto_start:=${auto_start}"]
     ready: {log: " up", timeout: 15}
+    realtime_priority: 10
   # Safety supervisor: liveness, limits, /diagnostics → latched /cpr/estop.
   - name: supervisor
     executable: cpr-supervisor
@@ -53,9 +55,10 @@ nodes:
     ready: {log: " up", timeout: 15}
 # Every other node is critical to the loop (the default, `critical: true`): if one dies, the
 # set is stopped in the safe order below.
-# realtime_priority: the loop's processes (serial link, drive, controller) run SCHED_FIFO
-# so the rest of the set cannot delay a cycle (a warning and the normal scheduler without
-# root or CAP_SYS_NICE).
+# realtime_priority: the loop's processes (serial link, drive, controller) run SCHED_FIFO 20
+# so the rest of the set cannot delay a cycle, and the setpoint chain (trajectory, IK) FIFO 10
+# so that other work on the host cannot starve it into the controller's extrapolation (a
+# warning and the normal scheduler without root or CAP_SYS_NICE).
 # Safe order: no new setpoints, then zero torque, then the link, then the robot.
 # The supervisor first, so that the orderly stop does not trip the e-stop.
 stop_order: [supervisor, trajectory, controller, ik, bridge, dct0040-sim]

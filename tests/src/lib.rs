@@ -299,6 +299,7 @@ impl Stack {
         // test harness, probes and the rest of a loaded host cannot delay a cycle (as root,
         // as CI runs; the normal scheduler otherwise).
         stack.make_realtime(&["dct0040-sim", "bridge", "controller"], 20);
+        stack.make_realtime(&["ik"], SETPOINT_CHAIN_PRIORITY);
         stack
     }
 
@@ -332,6 +333,9 @@ impl Stack {
         let mut c = self.ns.command(binary(program));
         c.args(["--ros-args", "--params-file", &params]).args(args);
         self.processes.push(ChildGuard::spawn(label, c));
+        if program == "cpr-trajectory" {
+            self.make_realtime(&[label], SETPOINT_CHAIN_PRIORITY);
+        }
     }
 
     /// Takes the veth link between the two hosts down (`false`) or up again (`true`).
@@ -645,6 +649,10 @@ impl Drop for Stack {
         let _ = std::fs::remove_dir_all(&self.run_dir);
     }
 }
+
+/// The SCHED_FIFO priority of trajectory and IK in the launch files (below the serial link
+/// and the controller's 20).
+pub const SETPOINT_CHAIN_PRIORITY: u8 = 10;
 
 /// Gives process `pid` SCHED_FIFO `priority` on all its threads (threads it starts later
 /// inherit it), as `realtime_priority` in a launch file does; false without root (or

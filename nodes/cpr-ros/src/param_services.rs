@@ -479,31 +479,37 @@ mod tests {
             &set_request(&[
                 ("rate_hz", V::Double(20.0)),
                 ("kp", V::Integer(600)),
+                ("kp", V::Double(600.0)),
                 ("kp", V::Double(600.25)),
                 ("use_sim_time", V::Boolean(true)),
                 ("cycles", V::NotSet),
             ]),
         );
         let ok: Vec<bool> = resp.results.iter().map(|r| r.successful).collect();
-        assert_eq!(ok, [false, true, false, false, false]);
+        assert_eq!(ok, [false, false, true, false, false, false]);
         assert!(
             resp.results[0].reason.contains("read-only"),
             "{:?}",
             resp.results[0]
         );
+        // An integer for a double is refused, as rclcpp refuses it.
         assert!(
-            resp.results[2].reason.contains("step"),
+            resp.results[1].reason.contains("invalid type"),
             "{:?}",
-            resp.results[2]
+            resp.results[1]
         );
         assert!(
-            resp.results[4].reason.contains("unset"),
+            resp.results[3].reason.contains("step"),
             "{:?}",
-            resp.results[4]
+            resp.results[3]
+        );
+        assert!(
+            resp.results[5].reason.contains("unset"),
+            "{:?}",
+            resp.results[5]
         );
         assert_eq!(s.get_f64("kp"), Some(600.0));
         assert_eq!(s.get_f64("rate_hz"), Some(1000.0));
-        // The integer arrives as the double that was stored.
         assert_eq!(
             applied.changed,
             [ParameterChange {

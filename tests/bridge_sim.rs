@@ -174,7 +174,9 @@ impl Rig {
                 "simulator never {what}: {state}\nbridge:\n{}",
                 self.bridge_stderr()
             );
-            std::thread::sleep(Duration::from_millis(20));
+            // Fast enough to act within a few ms of a change (the SIGINT test below signals
+            // the bridge the moment it has enabled the drive, while it is still starting).
+            std::thread::sleep(Duration::from_millis(2));
         }
     }
 
@@ -832,7 +834,9 @@ fn a_dead_bridge_ends_in_zero_torque_by_the_drive_watchdog_and_sigint_disables()
     );
     drop(finish(probe, &out, 3.0));
 
-    // A new bridge clears the trip and enables again; SIGINT then disables the drive cleanly.
+    // A new bridge clears the trip and enables again; SIGINT then disables the drive cleanly,
+    // even when it comes the moment the drive is enabled, while the bridge's DDS side is
+    // still starting (the handler is installed before the serial thread starts).
     rig.start_bridge(&[]);
     rig.sim_state_until("re-enabled", Duration::from_secs(5), |s| {
         s["enabled"] == true
@@ -845,6 +849,29 @@ fn a_dead_bridge_ends_in_zero_torque_by_the_drive_watchdog_and_sigint_disables()
     assert!(status.is_some_and(|s| s.success()), "{:?}", status);
     let state = rig.sim_state();
     assert_eq!(state["enabled"], false, "disabled on exit: {state}");
+    assert_eq!(
+        state["watchdog"], false,
+        "not left to the watchdog: {state}"
+    );
+
+    // Earlier still: a SIGINT at the bridge's first serial request, before its DDS side runs.
+    let before = num(&rig.sim_state()["requests"]);
+    rig.start_bridge(&[]);
+    rig.sim_state_until("asked by the new bridge", Duration::from_secs(10), |s| {
+        num(&s["requests"]) > before
+    });
+    let pid = rig.bridge.as_ref().unwrap().child.id();
+    let _ = Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status();
+    let status = rig.bridge.as_mut().unwrap().wait(Duration::from_secs(10));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "a SIGINT while starting ends in the orderly exit, not the default kill: {status:?}"
+    );
+    let state = rig.sim_state_until("disabled", Duration::from_secs(2), |s| {
+        s["enabled"] == false
+    });
     assert_eq!(
         state["watchdog"], false,
         "not left to the watchdog: {state}"

@@ -3,7 +3,7 @@
 
 use cpr_dct0040_bridge::{config, cycle, node, Shared};
 use cpr_params::UndeclaredPolicy;
-use cpr_ros::{exit_bad_input, NodeSpec, RosNode};
+use cpr_ros::{exit_bad_input, shutdown_signal, NodeSpec, RosNode};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
@@ -11,6 +11,10 @@ const PROGRAM: &str = "cpr-dct0040-bridge";
 
 #[tokio::main(flavor = "current_thread")]
 async fn main() {
+    // Before the serial thread can enable the drive: a SIGINT from then on ends in the
+    // orderly disable, never in the default action's kill (which leaves the drive to its
+    // watchdog).
+    let shutdown = shutdown_signal();
     let spec = NodeSpec {
         default_name: "cpr_dct0040_bridge",
         default_namespace: "/cpr",
@@ -44,7 +48,7 @@ async fn main() {
             std::process::exit(1);
         }
     };
-    let result = node::run(&mut node, &config, Arc::clone(&shared)).await;
+    let result = node::run(&mut node, &config, Arc::clone(&shared), shutdown).await;
     shared.control.stop.store(true, Ordering::Release);
     let _ = io.join();
     if let Err(e) = result {

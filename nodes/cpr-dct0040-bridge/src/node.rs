@@ -14,12 +14,13 @@ use cpr_msgs::std_msgs::{Float64MultiArray, Header};
 use cpr_msgs::std_srvs::{SetBool, SetBoolResponse};
 use cpr_params::ParamValue;
 use cpr_ros::{
-    shutdown_signal, time, Diagnostics, EstopInput, EstopVotes, Level, RosNode, StartupError,
-    Status, TopicRole, Wire,
+    time, Diagnostics, EstopInput, EstopVotes, Level, RosNode, StartupError, Status, TopicRole,
+    Wire,
 };
 use dct0040_protocol::{NackCode, StatusBits};
 use futures::StreamExt;
 use ros2_client::RmwRequestId;
+use std::future::Future;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -55,11 +56,13 @@ struct CommandCounters {
     last_rejection: Option<Rejection>,
 }
 
-/// Runs the DDS side until SIGINT/SIGTERM.
+/// Runs the DDS side until `shutdown` resolves (SIGINT/SIGTERM: [`cpr_ros::shutdown_signal`],
+/// installed by `main` before the serial thread starts).
 pub async fn run(
     node: &mut RosNode,
     config: &BridgeConfig,
     shared: Arc<Shared>,
+    shutdown: impl Future<Output = ()>,
 ) -> Result<(), StartupError> {
     let log = node.logger();
     let joint_states = node.publisher::<JointState>("joint_states", TopicRole::Sensor)?;
@@ -88,7 +91,6 @@ pub async fn run(
     tokio::pin!(estop_stream);
     let enable_stream = enable.receive_request_stream();
     tokio::pin!(enable_stream);
-    let shutdown = shutdown_signal();
     tokio::pin!(shutdown);
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
     let mut poll_tick = tokio::time::interval(Duration::from_millis(10));

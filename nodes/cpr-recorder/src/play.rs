@@ -486,7 +486,7 @@ pub fn run_play(options: PlayOptions) -> Result<PlayReport, String> {
                     .enable_all()
                     .build()
                 {
-                    rt.block_on(cpr_ros::shutdown_signal());
+                    rt.block_on(async { cpr_ros::shutdown_signal().await });
                     stop.store(true, Ordering::Relaxed);
                 }
             });

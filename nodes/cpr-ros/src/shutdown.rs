@@ -1,23 +1,34 @@
 //! Graceful shutdown on SIGINT / SIGTERM, and the exit-code convention for bad input.
 
 use std::fmt::Display;
+use std::future::Future;
 
-/// Resolves when the process receives SIGINT or SIGTERM.
-pub async fn shutdown_signal() {
+/// Installs the SIGINT and SIGTERM handlers now, and returns a future that resolves when
+/// either arrives.
+///
+/// The handlers are in place when this returns, not when the future is first polled: a
+/// signal that arrives while the node is still starting is held for the loop, instead of
+/// killing the process by the default action. Call it before anything whose orderly end
+/// matters has started (the bridge: before the serial thread enables the drive). Must be
+/// called inside a tokio runtime.
+pub fn shutdown_signal() -> impl Future<Output = ()> + Send + 'static {
     use tokio::signal::unix::{signal, SignalKind};
-    match (
+    let handlers = (
         signal(SignalKind::interrupt()),
         signal(SignalKind::terminate()),
-    ) {
-        (Ok(mut interrupt), Ok(mut terminate)) => {
-            tokio::select! {
-                _ = interrupt.recv() => {}
-                _ = terminate.recv() => {}
+    );
+    async move {
+        match handlers {
+            (Ok(mut interrupt), Ok(mut terminate)) => {
+                tokio::select! {
+                    _ = interrupt.recv() => {}
+                    _ = terminate.recv() => {}
+                }
             }
-        }
-        _ => {
-            // No signal handling available: fall back to Ctrl-C only.
-            let _ = tokio::signal::ctrl_c().await;
+            _ => {
+                // No signal handling available: fall back to Ctrl-C only.
+                let _ = tokio::signal::ctrl_c().await;
+            }
         }
     }
 }

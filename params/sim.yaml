@@ -38,6 +38,9 @@
     torque_limit: 0.5
     load_compensation: true
     observer_bandwidth: 150.0
+    load_feedforward: true            # the chest identified on line, predicted at the setpoint
+    load_feedforward_lead_cycles: 1.0
+    chest_model_forgetting: 0.999
 
 /cpr/cpr_ik:
   ros__parameters:

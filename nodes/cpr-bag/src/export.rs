@@ -3,8 +3,10 @@
 //!
 //! Columns: `log_time_ns`, `publish_time_ns`, then the message's fields flattened and
 //! sorted by name at each level (nested messages `header.stamp.sec`, arrays
-//! `position.0`, `position.1`, …; the columns come from the topic's first message, later
-//! messages fill what they have). SI units as in the messages. A topic of a type this tool does not know gets `sequence` and
+//! `position.0`, `position.1`, …). The columns are every field any message of the topic has
+//! (a first pass over the bag collects them: a /diagnostics array with more statuses or
+//! values later in the bag keeps them all), in that order with array indices numerically;
+//! a message leaves the cells of fields it lacks empty. SI units as in the messages. A topic of a type this tool does not know gets `sequence` and
 //! `bytes` (payload size) instead of fields.
 
 use crate::bag::{for_each, Failure, Pass};
@@ -16,7 +18,8 @@ use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Bool, Float64MultiArray};
 use cpr_msgs::{ControllerState, CprStatus, JointSetpoint, TaskSetpoint};
 use serde_json::Value;
-use std::collections::HashMap;
+use std::cmp::Ordering;
+use std::collections::{BTreeSet, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -92,6 +95,70 @@ fn csv_cell(s: &str) -> String {
     }
 }
 
+/// A column name ordered as the flattened fields are: segment by segment, array indices
+/// numerically (`position.2` before `position.10`); the two time columns first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Column(String);
+
+impl Column {
+    fn rank(&self) -> u8 {
+        match self.0.as_str() {
+            "log_time_ns" => 0,
+            "publish_time_ns" => 1,
+            _ => 2,
+        }
+    }
+}
+
+impl Ord for Column {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.rank().cmp(&other.rank()).then_with(|| {
+            let mut a = self.0.split('.');
+            let mut b = other.0.split('.');
+            loop {
+                match (a.next(), b.next()) {
+                    (None, None) => return Ordering::Equal,
+                    (None, Some(_)) => return Ordering::Less,
+                    (Some(_), None) => return Ordering::Greater,
+                    (Some(x), Some(y)) => {
+                        let o = match (x.parse::<u64>(), y.parse::<u64>()) {
+                            (Ok(i), Ok(j)) => i.cmp(&j),
+                            _ => x.cmp(y),
+                        };
+                        if o != Ordering::Equal {
+                            return o;
+                        }
+                    }
+                }
+            }
+        })
+    }
+}
+
+impl PartialOrd for Column {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// The cells of one message: the two times, then its fields (or, for a type this tool does
+/// not know, its sequence number and size); Err for a payload that does not decode.
+fn cells(m: &rosbag2_mcap::BagMessage) -> Result<Vec<(String, String)>, ()> {
+    let mut cells = vec![
+        ("log_time_ns".to_string(), m.log_time_ns.to_string()),
+        ("publish_time_ns".to_string(), m.publish_time_ns.to_string()),
+    ];
+    match decode(&m.topic.type_name, &m.data) {
+        Some(Ok(v)) => flatten("", &v, &mut cells),
+        Some(Err(_)) => return Err(()),
+        None => {
+            cells.push(("sequence".into(), m.sequence.to_string()));
+            cells.push(("bytes".into(), m.data.len().to_string()));
+        }
+    }
+    Ok(cells)
+}
+
 struct Sink {
     path: PathBuf,
     out: BufWriter<File>,
@@ -119,9 +186,23 @@ pub fn export(
     let mut errors: HashMap<String, u64> = HashMap::new();
     let mut order: Vec<String> = Vec::new();
     let out_err = |p: &Path, e: std::io::Error| Failure::Output(format!("{}: {e}", p.display()));
+    let selected = |name: &str| topics.is_empty() || topics.iter().any(|t| t == name);
+    // First pass: every column of every selected topic.
+    let mut columns: HashMap<String, BTreeSet<Column>> = HashMap::new();
+    for_each(path, "reading the fields", |m| {
+        if selected(&m.topic.name) {
+            if let Ok(cells) = cells(m) {
+                let set = columns.entry(m.topic.name.clone()).or_default();
+                for (k, _) in cells {
+                    set.insert(Column(k));
+                }
+            }
+        }
+        Ok(())
+    })?;
     let pass = for_each(path, "exporting", |m| {
         let name = &m.topic.name;
-        if !topics.is_empty() && !topics.iter().any(|t| t == name) {
+        if !selected(name) {
             return Ok(());
         }
         if !sinks.contains_key(name) {
@@ -146,23 +227,16 @@ pub fn export(
             order.push(name.clone());
         }
         let sink = sinks.get_mut(name).expect("inserted");
-        let mut cells = vec![
-            ("log_time_ns".to_string(), m.log_time_ns.to_string()),
-            ("publish_time_ns".to_string(), m.publish_time_ns.to_string()),
-        ];
-        match decode(&m.topic.type_name, &m.data) {
-            Some(Ok(v)) => flatten("", &v, &mut cells),
-            Some(Err(_)) => {
-                *errors.entry(name.clone()).or_default() += 1;
-                return Ok(());
-            }
-            None => {
-                cells.push(("sequence".into(), m.sequence.to_string()));
-                cells.push(("bytes".into(), m.data.len().to_string()));
-            }
-        }
+        let Ok(cells) = cells(m) else {
+            *errors.entry(name.clone()).or_default() += 1;
+            return Ok(());
+        };
         if sink.columns.is_none() {
-            let cols: Vec<String> = cells.iter().map(|c| c.0.clone()).collect();
+            let cols: Vec<String> = match columns.get(name) {
+                Some(set) => set.iter().map(|c| c.0.clone()).collect(),
+                // Not seen by the first pass (cannot happen on an unchanged bag).
+                None => cells.iter().map(|c| c.0.clone()).collect(),
+            };
             sink.index = cols
                 .iter()
                 .enumerate()

@@ -95,7 +95,7 @@ use std::path::Path;
 /// Exit code: the output could not be written.
 pub const EXIT_OUTPUT: u8 = 1;
 /// Exit code: bad input (missing path, not a bag, bad arguments).
-pub const EXIT_BAD_INPUT: u8 = 2;
+pub use cpr_params::cli::EXIT_BAD_INPUT;
 /// Exit code: damaged or truncated bag; the output covers the readable prefix.
 pub const EXIT_DAMAGED: u8 = 3;
 

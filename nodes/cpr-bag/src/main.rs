@@ -109,15 +109,7 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
-            let text = e.to_string();
-            let line: Vec<&str> = text
-                .lines()
-                .take_while(|l| !l.starts_with("Usage:"))
-                .map(str::trim)
-                .filter(|l| !l.is_empty())
-                .collect();
-            let line = line.join(" ");
-            let line = line.trim_start_matches("error: ");
+            let line = cpr_params::cli::usage_error_line(&e.to_string());
             eprintln!("{PROGRAM}: {line} (see cpr-bag --help)");
             return ExitCode::from(EXIT_BAD_INPUT);
         }

@@ -432,3 +432,85 @@ fn play_without_cpr_play_is_one_line_naming_it_and_exit_2() {
     }
     assert!(out.stdout.is_empty());
 }
+
+#[test]
+fn export_keeps_the_fields_of_later_messages_that_the_first_lacks() {
+    // /diagnostics with one value first and three later (as a controller reports more once
+    // it has identified the chest): every value reaches the CSV.
+    use cpr_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+    use cpr_msgs::RosMessage;
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("bag");
+    let mut w = rosbag2_mcap::BagWriter::create(&bag, Default::default()).unwrap();
+    let topic = w
+        .add_topic(&rosbag2_mcap::TopicInfo {
+            name: "/diagnostics".into(),
+            type_name: DiagnosticArray::ROS_NAME.into(),
+            definition: DiagnosticArray::definition(),
+            offered_qos_profiles: String::new(),
+            type_description_hash: String::new(),
+        })
+        .unwrap();
+    for (k, keys) in [
+        vec!["cycles"],
+        vec!["cycles", "faults", "chest_force_at_bottom"],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = DiagnosticArray {
+            header: Default::default(),
+            status: vec![DiagnosticStatus {
+                level: 0,
+                name: "cpr_controller: control".into(),
+                message: "tracking".into(),
+                hardware_id: "cpr".into(),
+                values: keys
+                    .iter()
+                    .map(|key| KeyValue::new(*key, format!("{k}")))
+                    .collect(),
+            }],
+        };
+        let t = 1_000_000_000 * (k as u64 + 1);
+        w.write(
+            topic,
+            k as u32 + 1,
+            t,
+            t,
+            &cpr_msgs::cdr::to_payload(&m).unwrap(),
+        )
+        .unwrap();
+    }
+    w.finish().unwrap();
+    let out_dir = dir.path().join("csv");
+    let out = cpr_bag(&[
+        "export",
+        bag.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (h, rows) = read_csv(&out_dir.join("diagnostics.csv"));
+    let col = |name: &str| {
+        h.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
+    };
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0][col("status.0.values.0.key")], "cycles");
+    assert_eq!(
+        rows[0][col("status.0.values.2.key")],
+        "",
+        "the first lacks it"
+    );
+    assert_eq!(
+        rows[1][col("status.0.values.2.key")],
+        "chest_force_at_bottom"
+    );
+    assert_eq!(rows[1][col("status.0.values.2.value")], "1");
+    assert!(col("status.0.values.0.key") < col("status.0.values.2.key"));
+}

@@ -12,6 +12,7 @@
 //! | [`bridge`] | cpr-dct0040-bridge | the drive session: set-up, e-stop, staleness, saturation |
 //! | [`supervisor`] | cpr-supervisor | liveness, force, depth, tracking → latched e-stop |
 //! | [`observer`] | (controller, supervisor) | the one load observer |
+//! | [`load_model`] | (controller) | the chest identified on line, for the load feed-forward |
 //! | [`robot`] | (every node with a model) | the robot-model parameters |
 //! | [`vocabulary`] | (all, and the bag analysis) | phases, modes, guideline ranges |
 //!
@@ -21,6 +22,7 @@
 pub mod bridge;
 pub mod controller;
 pub mod ik;
+pub mod load_model;
 pub mod messages;
 pub mod observer;
 pub mod presets;

@@ -236,7 +236,7 @@ pub fn controller_status(core: &ControllerCore) -> Status {
         None => (Level::Ok, "tracking".into()),
     };
     let c = core.counters();
-    Status::new("control", level, message)
+    let status = Status::new("control", level, message)
         .value("cycles", c.cycles)
         .value("faults", c.faults)
         .value("saturated_cycles", c.saturated_cycles)
@@ -246,7 +246,29 @@ pub fn controller_status(core: &ControllerCore) -> Status {
         .value(
             "external_force_z",
             format!("{:.1}", core.external_force().z),
-        )
+        );
+    // The identified chest (crate::load_model), recorded with /diagnostics.
+    let chest = core.chest_model();
+    let status = status.value("chest_model_identified", chest.identified());
+    match chest.estimate() {
+        Some(e) => status
+            .value("chest_contact_samples", e.samples)
+            .value("chest_contact_top_z", format!("{:.4}", e.contact_top_z))
+            .value(
+                "chest_contact_bottom_z",
+                format!("{:.4}", e.contact_bottom_z),
+            )
+            .value("chest_force_at_bottom", format!("{:.1}", e.force_at_bottom))
+            .value(
+                "chest_stiffness_at_bottom",
+                format!("{:.0}", e.stiffness_at_bottom),
+            )
+            .value(
+                "chest_prediction_error_rms",
+                format!("{:.2}", e.prediction_error_rms),
+            ),
+        None => status,
+    }
 }
 
 /// The IK's `setpoints` status on /diagnostics.

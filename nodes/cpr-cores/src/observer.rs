@@ -8,6 +8,10 @@
 //! residual is dominated by τ_applied − G, so rate noise barely enters. A screw at exactly zero
 //! torque is locked (drive disabled, e-stop, watchdog): its friction carries the load, the
 //! torque says nothing about it, so the estimate is unavailable then and restarts afterwards.
+//!
+//! With a model of part of the load (the controller's identified chest,
+//! [`crate::load_model`]), [`LoadObserver::update_with_known`] filters only what that model
+//! does not explain: the filter's lag then costs only the model's error, not the whole load.
 
 use cpr_model::dynamics::JointSpaceDynamics;
 use nalgebra::Vector3;
@@ -25,6 +29,7 @@ pub struct LoadObserver {
     pub bandwidth: f64,
     estimate: Option<Vector3<f64>>,
     previous: Option<(f64, Vector3<f64>)>,
+    residual: Option<Vector3<f64>>,
 }
 
 impl LoadObserver {
@@ -33,6 +38,7 @@ impl LoadObserver {
             bandwidth,
             estimate: None,
             previous: None,
+            residual: None,
         }
     }
 
@@ -41,10 +47,17 @@ impl LoadObserver {
         self.estimate
     }
 
+    /// The whole unfiltered residual τ_applied − (M θ̈ + c θ̇ + G) of the last update (N·m),
+    /// the known part included; None when that update gave none.
+    pub fn residual(&self) -> Option<Vector3<f64>> {
+        self.residual
+    }
+
     /// Forgets the estimate (e-stop, stale measurements).
     pub fn reset(&mut self) {
         self.estimate = None;
         self.previous = None;
+        self.residual = None;
     }
 
     /// A measurement at `time` (s): rates θ̇, the torque applied over the last interval and
@@ -57,7 +70,21 @@ impl LoadObserver {
         applied_torque: &Vector3<f64>,
         dynamics: &JointSpaceDynamics,
     ) -> Option<Vector3<f64>> {
+        self.update_with_known(time, rates, applied_torque, dynamics, &Vector3::zeros())
+    }
+
+    /// As [`LoadObserver::update`], with `known` (N·m) the part of the load a model already
+    /// predicts at the measured state: the estimate is then of the rest, residual − known.
+    pub fn update_with_known(
+        &mut self,
+        time: f64,
+        rates: &Vector3<f64>,
+        applied_torque: &Vector3<f64>,
+        dynamics: &JointSpaceDynamics,
+        known: &Vector3<f64>,
+    ) -> Option<Vector3<f64>> {
         let previous = self.previous.replace((time, *rates));
+        self.residual = None;
         if !applied_torque.iter().all(|t| t.is_finite() && *t != 0.0) {
             self.estimate = None;
             return None;
@@ -69,7 +96,9 @@ impl LoadObserver {
         }
         let dt = dt.max(MIN_DT);
         let acceleration = (rates - rates0) / dt;
-        let residual = applied_torque - dynamics.torque(rates, &acceleration);
+        let whole = applied_torque - dynamics.torque(rates, &acceleration);
+        self.residual = whole.iter().all(|c| c.is_finite()).then_some(whole);
+        let residual = whole - known;
         let next = match self.estimate {
             Some(e) => e + (residual - e) * (1.0 - (-self.bandwidth * dt).exp()),
             None => residual,

@@ -228,6 +228,62 @@ fn the_observer_estimates_a_chest_force_and_compensation_can_be_turned_off() {
 }
 
 #[test]
+fn an_identified_chest_is_fed_forward_at_the_setpoint_and_an_estop_or_reset_forgets_it() {
+    // 300 N up on the platform held at rest for 2.5 s: the chest model (crate::load_model)
+    // identifies it, fades it in, and the feed-forward carries it, the observer the rest.
+    let p = Vector3::new(0.0, 0.0, -0.13);
+    let a = angles_at(p);
+    let d = dynamics_at_screw_state(&model(), &a, &Vector3::zeros()).unwrap();
+    let force = Vector3::new(0.0, 0.0, 300.0);
+    let effort = d.gravity + load_torque(&model(), &d, &force).unwrap();
+    let hold = |c: &mut ControllerCore, from: usize, to: usize| {
+        let mut last = None;
+        for k in from..to {
+            let t = k as f64 * 1e-3;
+            c.joint_setpoint(t, &target(t, a)).unwrap();
+            last = Some(c.measurement(t, &measured(t, a, Some(effort))));
+        }
+        last.unwrap()
+    };
+    for feedforward in [true, false] {
+        let mut c = ControllerCore::new(
+            model(),
+            ControllerParams {
+                load_feedforward: feedforward,
+                torque_limit: 5.0,
+                ..ControllerParams::default()
+            },
+        );
+        let cycle = hold(&mut c, 1, 2500);
+        let expected = if feedforward { 300.0 } else { 0.0 };
+        assert!(
+            (cycle.feedforward_force - expected).abs() < 1.0,
+            "feedforward {feedforward}: {} N",
+            cycle.feedforward_force
+        );
+        assert!(
+            (cycle.external_force - force).norm() < 1e-3,
+            "{:?}",
+            cycle.external_force
+        );
+        let carried = d.gravity + load_torque(&model(), &d, &force).unwrap();
+        assert!((cycle.torque - carried).norm() < 1e-6, "{:?}", cycle.torque);
+        assert!(c.chest_model().identified(), "identified either way");
+    }
+    let mut c = core();
+    hold(&mut c, 1, 2500);
+    assert!(c.chest_model().identified());
+    c.estop(true);
+    assert!(!c.chest_model().identified(), "an e-stop forgets the chest");
+    c.estop(false);
+    c.reset().unwrap();
+    hold(&mut c, 2500, 5000);
+    assert!(c.chest_model().identified());
+    c.reset().unwrap();
+    assert!(!c.chest_model().identified(), "~/reset forgets the chest");
+}
+
+#[test]
 fn a_screw_at_exactly_zero_torque_is_locked_and_the_observer_restarts() {
     let a = angles_at(Vector3::new(0.0, 0.0, -0.13));
     let mut c = core();

@@ -62,7 +62,9 @@ fn the_controller_core_allocates_nothing_per_cycle() {
                 stamp: t,
                 angle: a + Vector3::repeat(1e-3),
                 rate: Vector3::repeat(0.29),
-                effort: Some(Vector3::new(0.02, 0.021, 0.019)),
+                // Torques that push the nuts down against a load: a chest pushing up, which
+                // the chest model identifies (the feed-forward path runs too).
+                effort: Some(Vector3::repeat(-0.1 - 0.05 * (t * 3.0).sin())),
             },
         );
         checksum += cycle.torque.sum() + cycle.external_force.z;
@@ -70,6 +72,7 @@ fn the_controller_core_allocates_nothing_per_cycle() {
             checksum += w.torque.sum();
         }
         if k == 4000 {
+            assert!(c.chest_model().identified(), "the chest model never ran");
             c.estop(true);
         }
     }

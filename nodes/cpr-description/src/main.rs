@@ -51,7 +51,7 @@ fn main() -> ExitCode {
         }
         Err(message) => {
             eprintln!("cpr-description: {}", message.replace(['\n', '\r'], " "));
-            ExitCode::from(2)
+            ExitCode::from(cpr_params::cli::EXIT_BAD_INPUT)
         }
     }
 }

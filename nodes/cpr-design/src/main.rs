@@ -2,6 +2,7 @@
 
 use clap::Parser;
 use cpr_design::cli::{run, Cli};
+use cpr_params::cli::{usage_error_line, EXIT_BAD_INPUT};
 use std::io::Write;
 use std::process::ExitCode;
 
@@ -18,23 +19,14 @@ fn main() -> ExitCode {
             ) {
                 let _ = e.print();
                 return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                    ExitCode::from(2)
+                    ExitCode::from(EXIT_BAD_INPUT)
                 } else {
                     ExitCode::SUCCESS
                 };
             }
-            // clap's message is several lines; keep what precedes the usage, as one line.
-            let text = e.render().to_string();
-            let first = text
-                .lines()
-                .map(str::trim)
-                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-                .filter(|l| !l.is_empty())
-                .collect::<Vec<_>>()
-                .join(" ");
-            let first = first.strip_prefix("error: ").unwrap_or(&first);
-            eprintln!("cpr-design: {first} (see cpr-design --help)");
-            return ExitCode::from(2);
+            let line = usage_error_line(&e.render().to_string());
+            eprintln!("cpr-design: {line} (see cpr-design --help)");
+            return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
     match run(cli) {

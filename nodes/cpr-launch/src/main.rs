@@ -13,6 +13,7 @@ mod restart;
 mod supervisor;
 
 use clap::{Parser, Subcommand};
+use cpr_params::cli::{usage_error_line, EXIT_BAD_INPUT};
 use launch_file::LaunchFile;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -70,11 +71,24 @@ fn parse_duration(text: &str) -> Result<Duration, String> {
 
 fn bad_input(message: impl std::fmt::Display) -> ! {
     eprintln!("{PROGRAM}: {message}");
-    std::process::exit(2)
+    std::process::exit(i32::from(EXIT_BAD_INPUT))
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return;
+            }
+            bad_input(format!(
+                "{} (see cpr-launch --help)",
+                usage_error_line(&e.to_string())
+            ))
+        }
+    };
     let run_dir = std::env::temp_dir().join(format!("cpr-launch-{}", std::process::id()));
     if let Err(e) = std::fs::create_dir_all(&run_dir) {
         bad_input(format!("cannot create {}: {e}", run_dir.display()));

@@ -95,6 +95,7 @@
 #![warn(missing_docs)]
 
 mod args;
+pub mod cli;
 mod file;
 mod names;
 mod resolve;

@@ -119,14 +119,7 @@ pub fn parse_args(mut argv: Vec<String>) -> Result<Invocation, String> {
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
                 return Ok(Invocation::Help(e.render().to_string()));
             }
-            let text = e.to_string();
-            let line: Vec<&str> = text
-                .lines()
-                .take_while(|l| !l.starts_with("Usage:"))
-                .map(str::trim)
-                .filter(|l| !l.is_empty())
-                .collect();
-            return Err(line.join(" ").trim_start_matches("error: ").to_string());
+            return Err(cpr_params::cli::usage_error_line(&e.to_string()));
         }
     };
     if !(cli.rate.is_finite() && cli.rate > 0.0) {

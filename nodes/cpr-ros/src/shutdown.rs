@@ -34,7 +34,7 @@ pub fn shutdown_signal() -> impl Future<Output = ()> + Send + 'static {
 }
 
 /// Exit code for bad input (arguments, files, parameters), ARCHITECTURE.md §7.
-pub const EXIT_BAD_INPUT: i32 = 2;
+pub const EXIT_BAD_INPUT: i32 = cpr_params::cli::EXIT_BAD_INPUT as i32;
 
 /// Prints `program: error` as one line on stderr and exits with code 2.
 pub fn exit_bad_input(program: &str, error: impl Display) -> ! {

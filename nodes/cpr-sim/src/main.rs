@@ -12,6 +12,7 @@
 //! `DIR/patients.csv`.
 
 use clap::{Parser, Subcommand};
+use cpr_params::cli::{usage_error_line, EXIT_BAD_INPUT};
 use cpr_sim::{SimOptions, Trace};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -89,7 +90,7 @@ enum Command {
 
 fn bad_input(message: impl std::fmt::Display) -> ExitCode {
     eprintln!("cpr-sim: {message}");
-    ExitCode::from(2)
+    ExitCode::from(EXIT_BAD_INPUT)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -174,14 +175,7 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
-            let text = e.to_string();
-            let line = text
-                .lines()
-                .take_while(|l| !l.trim().is_empty())
-                .map(str::trim)
-                .collect::<Vec<_>>()
-                .join(" ");
-            return bad_input(line.trim_start_matches("error: "));
+            return bad_input(usage_error_line(&e.to_string()));
         }
     };
     let (mode, duration, record, params, fault, seed, mismatch, chest, chest_height, hop_delay) =

@@ -193,7 +193,7 @@ pub fn run_patient(
     result.depths = found.iter().map(|s| s.depth).collect();
     result.rates = found
         .windows(2)
-        .map(|w| 60.0 / (w[1].bottom_time - w[0].bottom_time))
+        .map(|w| 60.0 / (w[1].descent_time - w[0].descent_time))
         .collect();
     let errors: Vec<f64> = trace
         .controller_states

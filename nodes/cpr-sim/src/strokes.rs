@@ -3,25 +3,46 @@
 
 use crate::world::{Trace, TraceSample};
 
-/// A stroke: the time of its bottom and its depth below the start height (m).
+/// A stroke: when it passed [`DESCENT_MARK`] on the way down, the time of its bottom and its
+/// depth below the start height (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stroke {
+    /// Time the platform passed [`DESCENT_MARK`] below the start height going down
+    /// (interpolated between samples): the stroke's time for its rate. The bottom's time is
+    /// not, since the platform dwells at the bottom and the lowest sample of the dwell moves
+    /// by tens of ms with micrometres of tracking error.
+    pub descent_time: f64,
     pub bottom_time: f64,
     pub depth: f64,
 }
+
+/// Depth below the start height that starts a stroke (m).
+pub const DESCENT_MARK: f64 = 0.02;
 
 /// Strokes of the true platform z: a bottom is the lowest point between two returns to
 /// within 5 mm of the start height (the platform rests there between strokes).
 pub fn strokes(samples: &[TraceSample], start_z: f64) -> Vec<Stroke> {
     let mut out = Vec::new();
-    let mut lowest: Option<(f64, f64)> = None;
+    let mut lowest: Option<(f64, f64, f64)> = None;
+    let mut previous: Option<(f64, f64)> = None;
     for s in samples {
         let depth = start_z - s.position.z;
         match lowest {
-            None if depth > 0.02 => lowest = Some((s.t, s.position.z)),
-            Some((_, z)) if s.position.z < z => lowest = Some((s.t, s.position.z)),
-            Some((t, z)) if depth < 0.005 => {
+            None if depth > DESCENT_MARK => {
+                let descent = match previous {
+                    Some((t0, d0)) if d0 < DESCENT_MARK => {
+                        t0 + (DESCENT_MARK - d0) / (depth - d0) * (s.t - t0)
+                    }
+                    _ => s.t,
+                };
+                lowest = Some((descent, s.t, s.position.z));
+            }
+            Some((descent, _, z)) if s.position.z < z => {
+                lowest = Some((descent, s.t, s.position.z))
+            }
+            Some((descent, t, z)) if depth < 0.005 => {
                 out.push(Stroke {
+                    descent_time: descent,
                     bottom_time: t,
                     depth: start_z - z,
                 });
@@ -29,6 +50,7 @@ pub fn strokes(samples: &[TraceSample], start_z: f64) -> Vec<Stroke> {
             }
             _ => {}
         }
+        previous = Some((s.t, depth));
     }
     out
 }

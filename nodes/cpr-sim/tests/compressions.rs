@@ -25,7 +25,7 @@ fn check_strokes(label: &str, trace: &cpr_sim::Trace, per_cycle: Option<usize>) 
     let mut pauses = Vec::new();
     let mut worst_rate: f64 = 0.0;
     for (k, pair) in strokes.windows(2).enumerate() {
-        let interval = pair[1].bottom_time - pair[0].bottom_time;
+        let interval = pair[1].descent_time - pair[0].descent_time;
         if interval > 1.5 * period {
             pauses.push((k + 1, interval - period));
         } else {

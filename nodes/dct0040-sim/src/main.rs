@@ -5,6 +5,7 @@
 use clap::Parser;
 use cpr_model::params::PARAMETER_NAMES;
 use cpr_model::{RobotModel, RobotParams};
+use cpr_params::cli::{usage_error_line, EXIT_BAD_INPUT};
 use cpr_params::ParameterFile;
 use dct0040_sim::faults::LineFaults;
 use dct0040_sim::server::{Server, ServerConfig};
@@ -81,7 +82,7 @@ struct Cli {
 
 fn fail(message: String) -> ExitCode {
     eprintln!("dct0040-sim: {message}");
-    ExitCode::from(2)
+    ExitCode::from(EXIT_BAD_INPUT)
 }
 
 struct Settings {
@@ -285,15 +286,7 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
-            // clap's message up to its usage block, on one line.
-            let text = e.to_string();
-            let line = text
-                .lines()
-                .take_while(|l| !l.trim().is_empty())
-                .map(str::trim)
-                .collect::<Vec<_>>()
-                .join(" ");
-            return fail(line.trim_start_matches("error: ").to_string());
+            return fail(usage_error_line(&e.to_string()));
         }
     };
     dct0040_sim::pty::install_stop_signals();

@@ -10,15 +10,21 @@
 //! - joint setpoints beyond the prismatic limit are rejected, whoever sends them;
 //! - a screw at exactly zero torque is locked: the observer restarts ([`crate::observer`]).
 //!
+//! The load is fed forward in two parts ([`crate::load_model`]): the chest force the
+//! identified chest model predicts at the setpoint, and the observer's estimate of what that
+//! model does not explain. The chest model is forgotten with an e-stop and `~/reset`.
+//!
 //! Each setpoint carries the time it is for; it is evaluated at the measurement's own stamp
 //! ([`setpoints::SetpointBuffer`]), so transport delay does not become tracking lag. Times
 //! are seconds on the node's clock. Nothing on this path allocates.
 
 pub mod setpoints;
 
+use crate::load_model::ChestForceModel;
 use crate::observer::LoadObserver;
 use cpr_model::control::{computed_torque_at, ControlOutput, PdGains, ScrewSetpoint, ScrewState};
-use cpr_model::dynamics::{dynamics_at_screw_state, external_force};
+use cpr_model::dynamics::{dynamics_at, dynamics_at_screw_state, external_force, load_torque};
+use cpr_model::kinematics::forward_kinematics_from_screw_angles;
 use cpr_model::RobotModel;
 use nalgebra::Vector3;
 use setpoints::{SetpointBuffer, TimedSetpoint};
@@ -43,6 +49,12 @@ cpr_params::parameters! {
         load_compensation: bool = true;
         /// load observer bandwidth (rad/s)
         observer_bandwidth: f64 = 150.0 => [range(1.0, 5000.0)];
+        /// feed forward the chest force identified on line, predicted at the setpoint (with load_compensation)
+        load_feedforward: bool = true;
+        /// how far ahead of the measurement the chest force is predicted, in cycles (the loop's transport delay)
+        load_feedforward_lead_cycles: f64 = 1.0 => [range(0.0, 10.0)];
+        /// forgetting factor per joint state of the chest model's recursive least squares
+        chest_model_forgetting: f64 = 0.999 => [range(0.9, 1.0)];
     }
 }
 
@@ -144,6 +156,8 @@ pub struct ControlCycle {
     pub load: Vector3<f64>,
     /// The force on the platform that τ_d means (N, +z up).
     pub external_force: Vector3<f64>,
+    /// The chest force fed forward at the setpoint (N, +z up), zero while not identified.
+    pub feedforward_force: f64,
     /// The measurement's stamp.
     pub stamp: f64,
 }
@@ -169,6 +183,7 @@ pub struct ControllerCore {
     last_setpoint_arrival: Option<f64>,
     hold: Option<ScrewSetpoint>,
     observer: LoadObserver,
+    chest: ChestForceModel,
     estop_active: bool,
     estop_latched: bool,
     newest_stamp: Option<f64>,
@@ -188,6 +203,7 @@ impl ControllerCore {
             last_setpoint_arrival: None,
             hold: None,
             observer: LoadObserver::new(params.observer_bandwidth),
+            chest: ChestForceModel::new(params.chest_model_forgetting),
             estop_active: false,
             estop_latched: false,
             newest_stamp: None,
@@ -207,6 +223,7 @@ impl ControllerCore {
         };
         self.torque_limit = Vector3::repeat(params.torque_limit);
         self.observer.bandwidth = params.observer_bandwidth;
+        self.chest.set_forgetting(params.chest_model_forgetting);
         self.params = params;
     }
 
@@ -234,6 +251,11 @@ impl ControllerCore {
     /// The contact-force estimate of the last cycle (N).
     pub fn external_force(&self) -> Vector3<f64> {
         self.last_force
+    }
+
+    /// The identified chest.
+    pub fn chest_model(&self) -> &ChestForceModel {
+        &self.chest
     }
 
     /// Whether a measurement has been seen.
@@ -285,6 +307,7 @@ impl ControllerCore {
         if asserted && !self.estop_latched {
             self.estop_latched = true;
             self.observer.reset();
+            self.chest.reset();
             return true;
         }
         false
@@ -299,6 +322,7 @@ impl ControllerCore {
         self.estop_latched = false;
         self.setpoints.clear();
         self.hold = None;
+        self.chest.reset();
         Ok("e-stop latch cleared")
     }
 
@@ -317,6 +341,7 @@ impl ControllerCore {
             measurement_age: age,
             load: Vector3::zeros(),
             external_force: Vector3::zeros(),
+            feedforward_force: 0.0,
             stamp,
         }
     }
@@ -412,21 +437,46 @@ impl ControllerCore {
             );
         };
         let limit = self.torque_limit;
-        let load = m
-            .effort
-            .and_then(|effort| {
-                self.observer
-                    .update(m.stamp, &screw.rate, &effort, &dynamics)
-            })
-            .map(|estimate| Vector3::from_fn(|i, _| estimate[i].clamp(-limit[i], limit[i])))
-            .unwrap_or_default();
+        let clamp = |t: Vector3<f64>| Vector3::from_fn(|i, _| t[i].clamp(-limit[i], limit[i]));
+        let feedforward = self.params.load_compensation && self.params.load_feedforward;
+        let (z, vz) = (
+            dynamics.configuration.platform_position.z,
+            dynamics.platform_velocity.z,
+        );
+        // The part of the load the chest model explains at the measured state (eq 23's τ_d).
+        let known = if feedforward {
+            self.chest_load(&dynamics, z, vz)
+        } else {
+            Vector3::zeros()
+        };
+        let unexplained = m.effort.and_then(|effort| {
+            self.observer
+                .update_with_known(m.stamp, &screw.rate, &effort, &dynamics, &known)
+        });
         if m.effort.is_none() {
             self.observer.reset();
         }
-        let compensation = if self.params.load_compensation {
-            load
-        } else {
-            Vector3::zeros()
+        if let Some(residual) = self.observer.residual() {
+            if let Some(f) = external_force(&self.model, &dynamics, &residual) {
+                self.chest.observe(z, vz, f.z);
+            }
+        }
+        let load = unexplained.map(|e| clamp(e + known)).unwrap_or_default();
+        let (compensation, feedforward_force) = match (self.params.load_compensation, unexplained) {
+            (true, Some(e)) if feedforward => {
+                // The torque from a state sampled now acts from about one cycle later (the
+                // loop's transport delay): the chest force is predicted for then.
+                let lead = self.params.load_feedforward_lead_cycles / self.params.rate_hz;
+                let ahead = self
+                    .setpoints
+                    .evaluate_at(m.stamp + lead)
+                    .filter(|_| fresh)
+                    .unwrap_or(setpoint);
+                let (at_setpoint, force) = self.chest_load_at(&ahead);
+                (clamp(clamp(e) + at_setpoint), force)
+            }
+            (true, Some(_)) => (load, 0.0),
+            _ => (Vector3::zeros(), 0.0),
         };
         let force = external_force(&self.model, &dynamics, &load).unwrap_or_default();
         let output = computed_torque_at(
@@ -448,9 +498,45 @@ impl ControllerCore {
             measurement_age: age,
             load,
             external_force: force,
+            feedforward_force,
             stamp: m.stamp,
         };
         self.finish(cycle, None)
+    }
+
+    /// τ_d of the chest model's force at platform height `z`, speed `vz`, with the terms at
+    /// that state (zero while the model is not identified).
+    fn chest_load(
+        &self,
+        dynamics: &cpr_model::dynamics::JointSpaceDynamics,
+        z: f64,
+        vz: f64,
+    ) -> Vector3<f64> {
+        let force = self.chest.predict(z, vz);
+        if force == 0.0 {
+            return Vector3::zeros();
+        }
+        load_torque(&self.model, dynamics, &Vector3::new(0.0, 0.0, force)).unwrap_or_default()
+    }
+
+    /// The chest model's load at the setpoint's state (FK of θ_d, ṗ_d = J⁻¹ k θ̇_d), and its
+    /// force (N).
+    fn chest_load_at(&self, setpoint: &ScrewSetpoint) -> (Vector3<f64>, f64) {
+        if !self.chest.identified() {
+            return (Vector3::zeros(), 0.0);
+        }
+        let Ok(configuration) = forward_kinematics_from_screw_angles(&self.model, &setpoint.angle)
+        else {
+            return (Vector3::zeros(), 0.0);
+        };
+        let Ok(desired) = dynamics_at(&self.model, &configuration, &setpoint.rate) else {
+            return (Vector3::zeros(), 0.0);
+        };
+        let (z, vz) = (
+            desired.configuration.platform_position.z,
+            desired.platform_velocity.z,
+        );
+        (self.chest_load(&desired, z, vz), self.chest.predict(z, vz))
     }
 
     /// Called every control period: when the newest joint state is older than the limit, the

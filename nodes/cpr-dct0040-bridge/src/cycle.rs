@@ -10,43 +10,135 @@
 //!
 //! A failing or vanished port drops the connection: nothing can be sent, the drive's own
 //! watchdog zeroes the torque; reconnects follow an exponential backoff.
+//!
+//! In the composed form (`composed.rs`) the thread also runs the controller core: the torque
+//! of each State reply is computed right after it is decoded and is the next `SetTorques`.
+//!
+//! Real-time set-up at the thread's start: timer slack 1 ns; SCHED_FIFO
+//! (`realtime_priority`); with `lock_memory`, `mlockall(MCL_CURRENT | MCL_FUTURE)`; and
+//! [`PREFAULT_STACK_BYTES`] of stack touched, so the first deep call of a cycle does not
+//! take page faults. What each costs when it is missing: the crate's README.
 
 use crate::backoff::Backoff;
+use crate::composed::{ComposedController, ComposedShared, Published, ResetAnswer, SetpointInput};
 use crate::config::BridgeConfig;
 use crate::link::{open_port, ExchangeError, Exchanger, Port};
 use crate::pacing::next_deadline;
 use crate::safety::AXES;
-use crate::session::{CommandInput, CycleInputs, DriveSession};
-use crate::shared::{lock, Shared, StateSample};
-use crate::stats::Histogram;
+use crate::session::{CommandInput, CycleInputs, DriveSample, DriveSession};
+use crate::shared::{lock, Control, Shared, StateSample};
+use crate::stats::{Histogram, Percentiles};
+use cpr_cores::controller::JointMeasurement;
+use cpr_ros::NodeClock;
 use dct0040_protocol::{wire_time_s, Request};
+use nalgebra::Vector3;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 /// How often the existence of the port path is checked.
 const PATH_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 /// How often the link report is refreshed.
 const REPORT_INTERVAL: Duration = Duration::from_millis(20);
 
-/// Starts the I/O thread. With `realtime_priority` > 0 it asks for SCHED_FIFO at that
-/// priority; the second value is a warning when that was refused (e.g. no permission).
+/// Bytes of stack the serial thread touches at its start (its stack is
+/// [`SERIAL_THREAD_STACK_BYTES`]).
+pub const PREFAULT_STACK_BYTES: usize = 256 * 1024;
+/// The serial thread's stack size.
+pub const SERIAL_THREAD_STACK_BYTES: usize = 2 * 1024 * 1024;
+
+/// What the serial thread needs to run the controller (the composed form).
+pub struct ComposedParts {
+    pub controller: ComposedController,
+    pub shared: Arc<ComposedShared>,
+    /// The controller node's clock (the DDS side converts stamps with the same one).
+    pub clock: NodeClock,
+}
+
+/// Starts the I/O thread, with the controller when `composed` is given. With
+/// `realtime_priority` > 0 it asks for SCHED_FIFO at that priority, with
+/// `config.lock_memory` it locks the process's memory; the second value holds one warning
+/// line for each of these that was refused (e.g. no permission).
 pub fn spawn(
     config: BridgeConfig,
     shared: Arc<Shared>,
     realtime_priority: i32,
-) -> std::io::Result<(std::thread::JoinHandle<()>, Option<String>)> {
+    composed: Option<ComposedParts>,
+) -> std::io::Result<(std::thread::JoinHandle<()>, Vec<String>)> {
     let (tx, rx) = std::sync::mpsc::channel();
     let handle = std::thread::Builder::new()
         .name("dct0040-io".into())
+        .stack_size(SERIAL_THREAD_STACK_BYTES)
         .spawn(move || {
             set_timer_slack();
-            let _ = tx.send(set_realtime(realtime_priority));
+            let mut warnings: Vec<String> = set_realtime(realtime_priority).into_iter().collect();
+            if config.lock_memory {
+                warnings.extend(lock_memory());
+            }
+            prefault_stack();
+            let _ = tx.send(warnings);
             let mut l = CycleLoop::new(config, shared);
+            if let Some(parts) = composed {
+                l = l.with_controller(parts);
+            }
             l.run(|c| open_port(c).map_err(|e| e.to_string()));
         })?;
-    let warning = rx.recv().ok().flatten();
-    Ok((handle, warning))
+    let warnings = rx.recv().unwrap_or_default();
+    Ok((handle, warnings))
+}
+
+/// Touches [`PREFAULT_STACK_BYTES`] of this thread's stack, one write per page, so that the
+/// pages are mapped before the first cycle (and, with the memory locked, stay so).
+#[inline(never)]
+fn prefault_stack() {
+    let mut block = [0u8; PREFAULT_STACK_BYTES];
+    for byte in block.iter_mut().step_by(4096) {
+        *byte = 1;
+    }
+    std::hint::black_box(&mut block);
+}
+
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)`; `None` on success, else the warning line.
+///
+/// Only when nothing limits it (CAP_IPC_LOCK, or an unlimited RLIMIT_MEMLOCK): under a finite
+/// limit `MCL_FUTURE` would make allocations fail once the process reaches the limit, which
+/// is worse than page faults.
+fn lock_memory() -> Option<String> {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes into the rlimit it is given.
+    let rc = unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut limit) };
+    let unlimited = rc == 0 && limit.rlim_cur == libc::RLIM_INFINITY;
+    if !(unlimited || has_ipc_lock()) {
+        return Some(format!(
+            "lock_memory: not permitted (no CAP_IPC_LOCK, RLIMIT_MEMLOCK {} KiB); memory not \
+             locked, a page fault can stall a cycle",
+            limit.rlim_cur / 1024
+        ));
+    }
+    // SAFETY: mlockall takes flags only.
+    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    (rc != 0).then(|| {
+        format!(
+            "lock_memory: mlockall refused ({}); memory not locked, a page fault can stall a cycle",
+            std::io::Error::last_os_error()
+        )
+    })
+}
+
+/// Whether the process has CAP_IPC_LOCK in its effective set (/proc/self/status `CapEff`).
+fn has_ipc_lock() -> bool {
+    const CAP_IPC_LOCK: u32 = 14;
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find_map(|l| l.strip_prefix("CapEff:"))
+                .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
+        })
+        .is_some_and(|caps| (caps >> CAP_IPC_LOCK) & 1 == 1)
 }
 
 /// SCHED_FIFO for the calling thread; `None` on success or when not asked for.
@@ -103,6 +195,106 @@ pub struct CycleLoop<P: Port> {
     state_rate_hz: f64,
     last_round_trip: Option<crate::stats::Percentiles>,
     last_period: Option<crate::stats::Percentiles>,
+    composed: Option<ComposedIo>,
+}
+
+/// The controller in the serial thread (the composed form) and its slots.
+struct ComposedIo {
+    controller: ComposedController,
+    shared: Arc<ComposedShared>,
+    clock: NodeClock,
+    setpoint_seen: u64,
+    reset_seen: u64,
+    params_seen: u64,
+    /// State reply decoded → torque computed, µs: this window and since the start.
+    latency: Histogram,
+    latency_total: Histogram,
+    last_window: Percentiles,
+    last_total: Percentiles,
+}
+
+impl ComposedIo {
+    fn publish(&self, p: &Published) {
+        self.shared.published.write(p);
+        self.shared.published_ready.notify_one();
+    }
+
+    /// The cycle start: the e-stop and a new setpoint.
+    fn begin(&mut self, start: Instant, control: &Control) {
+        let setpoint = self
+            .shared
+            .setpoint
+            .read_newer::<SetpointInput>(self.setpoint_seen);
+        if let Some(v) = &setpoint {
+            self.setpoint_seen = v.version;
+        }
+        let estop = control.estop_active.load(Ordering::Acquire);
+        let now = self.clock.at(start);
+        if let Some(p) =
+            self.controller
+                .begin_cycle(now, estop, setpoint.as_ref().map(|v| &v.value))
+        {
+            self.publish(&p);
+        }
+    }
+
+    /// The State reply of this cycle, decoded at `arrived`, sampled by the drive at `sampled`.
+    fn state(&mut self, sampled: Instant, arrived: Instant, s: &DriveSample) {
+        let m = JointMeasurement {
+            stamp: self.clock.at(sampled),
+            angle: Vector3::from(s.position),
+            rate: Vector3::from(s.velocity),
+            effort: Some(Vector3::from(s.effort)),
+        };
+        let p = self.controller.state(self.clock.at(Instant::now()), &m);
+        let us = arrived.elapsed().as_micros();
+        let us = u32::try_from(us).unwrap_or(u32::MAX);
+        self.latency.record(us);
+        self.latency_total.record(us);
+        self.publish(&p);
+    }
+
+    /// A cycle without a State reply (timeout, link down).
+    fn no_state(&mut self, now: Instant) {
+        if let Some(p) = self.controller.no_state(self.clock.at(now)) {
+            self.publish(&p);
+        }
+    }
+
+    /// The rare events: `~/reset`, parameter changes, the core's state for the diagnostics
+    /// (`window`: once per second). Mailboxes are only tried, never waited for.
+    fn housekeeping(&mut self, window: bool) {
+        let requests = self.shared.reset_requests.load(Ordering::Acquire);
+        if requests != self.reset_seen {
+            if let Ok(mut answer) = self.shared.reset_answer.try_lock() {
+                *answer = Some(ResetAnswer {
+                    request: requests,
+                    result: self.controller.reset(),
+                });
+                self.reset_seen = requests;
+            }
+        }
+        let version = self.shared.params_version.load(Ordering::Acquire);
+        if version != self.params_seen {
+            if let Ok(params) = self.shared.params.try_lock() {
+                if let Some(p) = params.as_ref() {
+                    self.controller.set_params(p.clone());
+                }
+                self.params_seen = version;
+            }
+        }
+        if window {
+            self.last_window = self.latency.percentiles();
+            self.last_total = self.latency_total.percentiles();
+            self.latency.clear();
+            if let Ok(mut snapshot) = self.shared.snapshot.try_lock() {
+                match snapshot.as_mut() {
+                    Some(core) => core.clone_from(self.controller.core()),
+                    None => *snapshot = Some(self.controller.core().clone()),
+                }
+            }
+        }
+    }
 }
 
 impl<P: Port> CycleLoop<P> {
@@ -131,7 +323,25 @@ impl<P: Port> CycleLoop<P> {
             state_rate_hz: 0.0,
             last_round_trip: None,
             last_period: None,
+            composed: None,
         }
+    }
+
+    /// The composed form: the controller runs in this loop.
+    pub fn with_controller(mut self, parts: ComposedParts) -> Self {
+        self.composed = Some(ComposedIo {
+            controller: parts.controller,
+            shared: parts.shared,
+            clock: parts.clock,
+            setpoint_seen: 0,
+            reset_seen: 0,
+            params_seen: 0,
+            latency: Histogram::new(),
+            latency_total: Histogram::new(),
+            last_window: Percentiles::default(),
+            last_total: Percentiles::default(),
+        });
+        self
     }
 
     /// Runs until `shared.control.stop`; `open` opens the port (called with backoff).
@@ -144,9 +354,15 @@ impl<P: Port> CycleLoop<P> {
                 std::thread::sleep(next - now);
             }
             let start = Instant::now();
+            if let Some(c) = self.composed.as_mut() {
+                c.begin(start, &self.shared.control);
+            }
             if self.port.is_none() {
                 if start >= self.next_connect {
                     self.connect(&mut open);
+                }
+                if let Some(c) = self.composed.as_mut() {
+                    c.no_state(start);
                 }
             } else {
                 self.cycle(start);
@@ -220,17 +436,23 @@ impl<P: Port> CycleLoop<P> {
     /// The session's inputs from the shared flags and the command slot.
     fn inputs(&self, now: Instant) -> CycleInputs {
         let control = &self.shared.control;
-        let slot = *lock(&self.shared.command);
+        let command = match &self.composed {
+            Some(c) => c.controller.command(self.secs(now)),
+            None => {
+                let slot = *lock(&self.shared.command);
+                CommandInput {
+                    torques: slot.torques,
+                    received_at: slot.received.map(|t| self.secs(t)),
+                    rejected: slot.rejected,
+                }
+            }
+        };
         CycleInputs {
             now: self.secs(now),
             enable_wanted: control.enable_requested.load(Ordering::Acquire),
             estop: control.estop(),
             reset_generation: control.reset_generation.load(Ordering::Acquire),
-            command: CommandInput {
-                torques: slot.torques,
-                received_at: slot.received.map(|t| self.secs(t)),
-                rejected: slot.rejected,
-            },
+            command,
             torque_limit: control.torque_limit(),
         }
     }
@@ -270,8 +492,14 @@ impl<P: Port> CycleLoop<P> {
                     choice.commanded,
                 );
                 if let Some(s) = outcome.sample {
+                    let sampled = self.sampled_at(arrived);
+                    // The composed form's torque first: nothing but the core between the
+                    // decoded reply and the next command.
+                    if let Some(c) = self.composed.as_mut() {
+                        c.state(sampled, arrived, &s);
+                    }
                     *lock(&self.shared.state) = Some(StateSample {
-                        stamp: self.sample_time(arrived),
+                        stamp: cpr_ros::time::wall_clock_at(sampled),
                         position: s.position,
                         velocity: s.velocity,
                         effort: s.effort,
@@ -290,6 +518,9 @@ impl<P: Port> CycleLoop<P> {
                 if self.session.timeout() {
                     self.shared.event.notify_one();
                 }
+                if let Some(c) = self.composed.as_mut() {
+                    c.no_state(Instant::now());
+                }
             }
             Err(ExchangeError::Link(e)) => self.disconnect(e.to_string()),
             Err(ExchangeError::Encode) => {}
@@ -300,16 +531,19 @@ impl<P: Port> CycleLoop<P> {
     /// (handed to the port + its wire time at the configured baud). A reply that comes late
     /// (a stall in the link or the host) keeps the time of its measurement, so the controller
     /// compares it with the setpoint of that time; the arrival would be too late by the stall.
-    fn sample_time(&self, arrived: Instant) -> SystemTime {
+    fn sampled_at(&self, arrived: Instant) -> Instant {
         let sampled = self.exchanger.last_written().map(|(written, n)| {
             let wire = wire_time_s(n, self.config.baud_rate, self.config.parity.bits_per_byte());
             written + Duration::from_secs_f64(wire.clamp(0.0, 1.0))
         });
-        cpr_ros::time::wall_clock_at(sampled.filter(|s| *s <= arrived).unwrap_or(arrived))
+        sampled.filter(|s| *s <= arrived).unwrap_or(arrived)
     }
 
     fn housekeeping(&mut self, now: Instant) {
         let window = now.duration_since(self.window_start);
+        if let Some(c) = self.composed.as_mut() {
+            c.housekeeping(window >= Duration::from_secs(1));
+        }
         if window >= Duration::from_secs(1) {
             self.last_round_trip = Some(self.round_trip.percentiles());
             self.last_period = Some(self.period_hist.percentiles());
@@ -360,6 +594,10 @@ impl<P: Port> CycleLoop<P> {
             }
             if let Some(p) = self.last_period {
                 r.period = p;
+            }
+            if let Some(c) = &self.composed {
+                r.control_latency = c.last_window;
+                r.control_latency_total = c.last_total;
             }
         }
         if notify {

@@ -12,12 +12,17 @@
 //!   monotonic pacing, reconnect with backoff, shared slots, link report).
 //! - [`pacing`]: the cycle deadlines (catch up a late cycle, restart after a stall).
 //! - [`shared`]: the latest-value slots between the I/O thread and the DDS side.
+//! - [`composed`], [`slots`], [`controller_node`]: the composed form (`controller:
+//!   composed`): the controller core in the serial thread, the lock-free slots it shares with
+//!   the DDS side, and the node `/cpr/cpr_controller` served from the bridge process.
 //! - [`config`] (`cpr_cores::bridge::config`): the parameters (names, defaults, ranges) and
 //!   their validation.
 //! - [`log_gate`]: which diagnostic level changes reach the log.
 //! - [`node`]: the DDS side (topics, `~/enable`, /diagnostics).
 
 pub mod backoff;
+pub mod composed;
+pub mod controller_node;
 pub mod cycle;
 pub mod link;
 pub mod log_gate;
@@ -25,6 +30,7 @@ pub mod node;
 pub mod pacing;
 pub mod safety;
 pub mod shared;
+pub mod slots;
 pub mod stats;
 
 pub use config::{BridgeConfig, Parity};

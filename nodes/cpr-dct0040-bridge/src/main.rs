@@ -1,9 +1,16 @@
 //! `cpr-dct0040-bridge [--ros-args ...]`: the ROS 2 node between /cpr/effort_command,
-//! /cpr/joint_states and the DCT0040 drive on RS485. See the crate docs.
+//! /cpr/joint_states and the DCT0040 drive on RS485. See the crate docs. With
+//! `-p controller:=composed` it also serves `/cpr/cpr_controller`, the controller running in
+//! its serial thread (`composed.rs`).
 
-use cpr_dct0040_bridge::{config, cycle, node, Shared};
+use cpr_cores::controller::{ControllerCore, ControllerParams};
+use cpr_cores::robot::{robot_model, robot_parameter_declarations};
+use cpr_dct0040_bridge::composed::{controller_argv, ComposedController, ComposedShared};
+use cpr_dct0040_bridge::config::ControllerForm;
+use cpr_dct0040_bridge::cycle::ComposedParts;
+use cpr_dct0040_bridge::{config, controller_node, cycle, node, Shared};
 use cpr_params::UndeclaredPolicy;
-use cpr_ros::{exit_bad_input, shutdown_signal, NodeSpec, RosNode};
+use cpr_ros::{exit_bad_input, shutdown_signal, NodeShell, NodeSpec, RosNode, StartupError};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
@@ -29,14 +36,43 @@ async fn main() {
             exit_bad_input(PROGRAM, e)
         }
     };
+    // The composed form: the controller node beside the bridge's, its core for the serial
+    // thread.
+    let mut controller: Option<(NodeShell<ControllerParams>, Arc<ComposedShared>)> = None;
+    let mut parts = None;
+    if config.controller == ControllerForm::Composed {
+        let argv: Vec<String> = std::env::args().collect();
+        let shell = NodeShell::<ControllerParams>::start_beside(
+            PROGRAM,
+            "cpr_controller",
+            robot_parameter_declarations(),
+            &controller_argv(&argv),
+            &node,
+        );
+        let model = match robot_model(|name| shell.value_f64(name)) {
+            Ok(m) => m,
+            Err(e) => {
+                node.shutdown();
+                shell.bad_input(e)
+            }
+        };
+        let shared = Arc::new(ComposedShared::default());
+        parts = Some(ComposedParts {
+            controller: ComposedController::new(ControllerCore::new(model, shell.params.clone())),
+            shared: Arc::clone(&shared),
+            clock: shell.clock,
+        });
+        controller = Some((shell, shared));
+    }
     let shared = Arc::new(Shared::new(config.torque_limit, config.auto_enable));
     let io = match cycle::spawn(
         config.clone(),
         Arc::clone(&shared),
         config.realtime_priority,
+        parts,
     ) {
-        Ok((handle, warning)) => {
-            if let Some(w) = warning {
+        Ok((handle, warnings)) => {
+            for w in warnings {
                 node.logger().warn(&w);
             }
             handle
@@ -48,9 +84,21 @@ async fn main() {
             std::process::exit(1);
         }
     };
-    let result = node::run(&mut node, &config, Arc::clone(&shared), shutdown).await;
+    let bridge = node::run(&mut node, &config, Arc::clone(&shared), shutdown);
+    let result: Result<(), StartupError> = match controller.as_mut() {
+        None => bridge.await,
+        Some((shell, composed)) => {
+            tokio::select! {
+                r = bridge => r,
+                r = controller_node::serve(shell, Arc::clone(composed)) => r,
+            }
+        }
+    };
     shared.control.stop.store(true, Ordering::Release);
     let _ = io.join();
+    if let Some((shell, _)) = controller {
+        shell.node.shutdown();
+    }
     if let Err(e) = result {
         node.logger().error(&e.to_string());
         node.shutdown();

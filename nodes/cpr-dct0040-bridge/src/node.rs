@@ -1,8 +1,10 @@
 //! The DDS side of the bridge: /cpr/effort_command and /cpr/estop in, /cpr/joint_states and
 //! /diagnostics out, the `~/enable` service. It never touches the serial port; it reads
-//! and writes the latest-value slots of [`Shared`].
+//! and writes the latest-value slots of [`Shared`]. In the composed form (`composed.rs`) it
+//! does not subscribe to /cpr/effort_command: the torques come from the controller in the
+//! serial thread.
 
-use crate::config::BridgeConfig;
+use crate::config::{BridgeConfig, ControllerForm};
 use crate::log_gate::LevelLogGate;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::session::report::{waiting_for_drive, CommandEnd};
@@ -66,7 +68,12 @@ pub async fn run(
 ) -> Result<(), StartupError> {
     let log = node.logger();
     let joint_states = node.publisher::<JointState>("joint_states", TopicRole::Sensor)?;
-    let efforts = node.subscription::<Float64MultiArray>("effort_command", TopicRole::Command)?;
+    let composed = config.controller == ControllerForm::Composed;
+    let efforts = if composed {
+        None
+    } else {
+        Some(node.subscription::<Float64MultiArray>("effort_command", TopicRole::Command)?)
+    };
     let estop = EstopInput::new(node, "estop")?;
     let mut estop_votes = EstopVotes::default();
     let enable = node.service::<SetBool>("~/enable")?;
@@ -75,17 +82,22 @@ pub async fn run(
         .take_parameter_changes()
         .ok_or_else(|| StartupError::Dds("parameter changes already taken".into()))?;
     log.info(&format!(
-        "{} up: port {} at {} baud, {} Hz, torque limit {} N m, drive watchdog {} ms, auto_enable {}",
+        "{} up: port {} at {} baud, {} Hz, torque limit {} N m, drive watchdog {} ms, auto_enable {}, controller {}",
         node.fully_qualified_name(),
         config.port.display(),
         config.baud_rate,
         config.rate_hz,
         config.torque_limit,
         f64::from(config.drive_watchdog_us) / 1000.0,
-        config.auto_enable
+        config.auto_enable,
+        config.controller.name()
     ));
 
-    let effort_stream = efforts.async_stream();
+    // No subscription in the composed form: a stream that never yields.
+    let effort_stream = futures::stream::iter(efforts.as_ref())
+        .map(|e| e.async_stream())
+        .flatten()
+        .chain(futures::stream::pending());
     tokio::pin!(effort_stream);
     let estop_stream = estop.stream();
     tokio::pin!(estop_stream);
@@ -213,7 +225,9 @@ pub async fn run(
             }
             _ = &mut shutdown => {
                 let r = *lock(&shared.report);
-                log.info(&loop_summary(started.elapsed(), &latency.total(), &r));
+                // The composed form's loop latency: State reply decoded → torque computed.
+                let total = if composed { r.control_latency_total } else { latency.total() };
+                log.info(&loop_summary(started.elapsed(), &total, &r));
                 log.info("shutting down: zero torque, drive disabled");
                 return Ok(());
             }
@@ -402,7 +416,20 @@ impl Reporter {
         let new_stale = r.stale_episodes.saturating_sub(p.stale_episodes);
         let new_lost = r.stale_lost_episodes.saturating_sub(p.stale_lost_episodes);
         let stale_now = r.stale_now || age.is_some_and(|a| a > limit);
-        let (level, message) = if new_rejected > 0 || slot.rejected {
+        let composed = self.config.controller == ControllerForm::Composed;
+        let (level, message) = if composed {
+            if r.saturated_cycles > p.saturated_cycles {
+                (
+                    Level::Warn,
+                    format!("torque saturated at {} N m", control.torque_limit()),
+                )
+            } else {
+                (
+                    Level::Ok,
+                    "composed: torques from /cpr/cpr_controller in the serial thread".to_string(),
+                )
+            }
+        } else if new_rejected > 0 || slot.rejected {
             let why = counters
                 .last_rejection
                 .map(|w| w.to_string())
@@ -443,6 +470,12 @@ impl Reporter {
         } else {
             (Level::Ok, "fresh effort commands".to_string())
         };
+        // The composed form's loop latency: State reply decoded → torque computed.
+        let (loop_latency, loop_latency_total) = if composed {
+            (r.control_latency, r.control_latency_total)
+        } else {
+            (self.loop_latency, self.loop_latency_total)
+        };
         let commands = Status::new("effort commands", level, message)
             .value(
                 "command_age_ms",
@@ -454,10 +487,11 @@ impl Reporter {
                 format!("{:.1}", limit.as_secs_f64() * 1e3),
             )
             .value("commands_received", counters.received)
-            .value("loop_latency_us_p50", self.loop_latency.p50_us)
-            .value("loop_latency_us_p99", self.loop_latency.p99_us)
-            .value("loop_latency_us_max", self.loop_latency.max_us)
-            .value("loop_latency_total_us_p99", self.loop_latency_total.p99_us)
+            .value("controller", self.config.controller.name())
+            .value("loop_latency_us_p50", loop_latency.p50_us)
+            .value("loop_latency_us_p99", loop_latency.p99_us)
+            .value("loop_latency_us_max", loop_latency.max_us)
+            .value("loop_latency_total_us_p99", loop_latency_total.p99_us)
             .value("late_torque_cycles", r.late_commands)
             .value("rejected", counters.rejected)
             .value("stale_episodes", r.stale_episodes)

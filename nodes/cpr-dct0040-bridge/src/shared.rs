@@ -91,6 +91,10 @@ pub struct LinkReport {
     pub state_rate_hz: f64,
     /// Cycles that sent `Disable` while the e-stop was active.
     pub estop_reaction_cycles: u64,
+    /// The composed form: State reply decoded → torque computed, last 1 s window and since
+    /// the start (µs).
+    pub control_latency: Percentiles,
+    pub control_latency_total: Percentiles,
 }
 
 /// Flags the DDS side sets and the I/O thread reads at the start of every cycle.

@@ -2,7 +2,9 @@
 //! allocations made on that thread while it runs against an echo-free fake drive, and on
 //! the test's own thread while it drives the pure `DriveSession` through every path.
 
-use cpr_dct0040_bridge::cycle::CycleLoop;
+use cpr_cores::controller::{ControllerCore, ControllerParams, JointTarget};
+use cpr_dct0040_bridge::composed::{ComposedController, ComposedShared, SetpointInput};
+use cpr_dct0040_bridge::cycle::{ComposedParts, CycleLoop};
 use cpr_dct0040_bridge::session::{CommandInput, CycleInputs, DriveSession};
 use cpr_dct0040_bridge::shared::{lock, CommandSlot, Shared};
 use cpr_dct0040_bridge::BridgeConfig;
@@ -162,6 +164,99 @@ fn the_control_cycle_does_not_allocate() {
     let allocations = a1 - a0;
     eprintln!("{allocations} allocations in {cycles} cycles");
     assert!(cycles > 300, "only {cycles} cycles");
+    // The port-path check (every 50 ms) allocates its C string; nothing else may.
+    assert!(
+        allocations * 10 < cycles,
+        "{allocations} allocations in {cycles} cycles"
+    );
+}
+
+#[test]
+fn the_composed_control_cycle_does_not_allocate() {
+    let dir = std::env::temp_dir().join(format!("bridge-noalloc-c-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("port");
+    std::fs::write(&path, b"").unwrap();
+    let config = BridgeConfig {
+        port: path,
+        timeout: Duration::from_millis(20),
+        ..BridgeConfig::default()
+    };
+    let shared = Arc::new(Shared::new(config.torque_limit, true));
+    let composed = Arc::new(ComposedShared::default());
+    let clock = cpr_ros::NodeClock::start();
+    let core = ControllerCore::new(
+        cpr_model::RobotModel::prototype(),
+        ControllerParams::default(),
+    );
+    let parts = ComposedParts {
+        controller: ComposedController::new(core),
+        shared: Arc::clone(&composed),
+        clock,
+    };
+    let thread = {
+        let shared = Arc::clone(&shared);
+        std::thread::spawn(move || {
+            let mut l: CycleLoop<TTYPort> = CycleLoop::new(config, shared).with_controller(parts);
+            l.run(|_| {
+                let (master, slave) = TTYPort::pair().map_err(|e| e.to_string())?;
+                fake_drive(slave);
+                COUNTED.with(|c| c.set(true));
+                Ok(master)
+            });
+        })
+    };
+    let start = Instant::now();
+    while lock(&shared.state).is_none_or(|s| s.cycle < 100) {
+        assert!(start.elapsed() < Duration::from_secs(5), "no states");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (a0, c0, p0) = (
+        ALLOCATIONS.load(Ordering::Relaxed),
+        lock(&shared.report).cycles,
+        composed.published.version(),
+    );
+    let t0 = Instant::now();
+    // Setpoints at home (θ = 0, where the fake drive's encoders stay) as the trajectory
+    // and IK would send them, the e-stop once (zero torque, latched, then a reset).
+    let mut k = 0u64;
+    while t0.elapsed() < Duration::from_millis(600) {
+        let now = clock.now();
+        composed.setpoint.write(&SetpointInput {
+            target: JointTarget {
+                stamp: now,
+                angle: nalgebra::Vector3::zeros(),
+                rate: nalgebra::Vector3::zeros(),
+                acceleration: nalgebra::Vector3::zeros(),
+            },
+            arrived: now,
+        });
+        k += 1;
+        let estop = (100..200).contains(&k);
+        shared.control.estop_active.store(estop, Ordering::Release);
+        if k == 300 {
+            composed.reset_requests.fetch_add(1, Ordering::AcqRel);
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    let (a1, c1, p1) = (
+        ALLOCATIONS.load(Ordering::Relaxed),
+        lock(&shared.report).cycles,
+        composed.published.version(),
+    );
+    shared.control.stop.store(true, Ordering::Release);
+    let _ = thread.join();
+    let _ = std::fs::remove_dir_all(&dir);
+    let cycles = c1 - c0;
+    let allocations = a1 - a0;
+    eprintln!(
+        "{allocations} allocations in {cycles} composed cycles, {} controller cycles published",
+        p1 - p0
+    );
+    assert!(cycles > 300, "only {cycles} cycles");
+    assert!(p1 - p0 > 300, "the controller ran {} cycles", p1 - p0);
+    // The e-stop and the reset were taken up by the serial thread.
+    assert!(lock(&composed.reset_answer).is_some());
     // The port-path check (every 50 ms) allocates its C string; nothing else may.
     assert!(
         allocations * 10 < cycles,

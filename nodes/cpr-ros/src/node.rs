@@ -134,7 +134,29 @@ impl RosNode {
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
         let context = Context::from_domain_participant(participant)
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
+        Self::on_context(context, configured, environment)
+    }
 
+    /// A second node in this node's process and DDS participant (ros2-client's `Context`
+    /// holds several nodes, as an rclcpp component container does): its own name,
+    /// parameters (from `argv`), parameter services, logger and /rosout, the same
+    /// participant and environment.
+    pub fn start_beside(&self, spec: NodeSpec, argv: &[String]) -> Result<RosNode, StartupError> {
+        let configured = configure_node(
+            argv,
+            spec.default_name,
+            spec.default_namespace,
+            spec.parameters,
+            spec.undeclared,
+        )?;
+        Self::on_context(self._context.clone(), configured, self.environment)
+    }
+
+    fn on_context(
+        context: Context,
+        configured: cpr_params::ConfiguredNode,
+        environment: DdsEnvironment,
+    ) -> Result<RosNode, StartupError> {
         let mut store = configured.store;
         if !store.is_declared("use_sim_time") {
             store

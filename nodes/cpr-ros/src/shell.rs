@@ -51,6 +51,31 @@ impl<P: Parameters> NodeShell<P> {
         extra: Vec<ParameterDeclaration>,
         argv: &[String],
     ) -> Self {
+        let environment =
+            crate::DdsEnvironment::from_process().unwrap_or_else(|e| exit_bad_input(program, e));
+        Self::start_from(program, name, extra, |spec| {
+            RosNode::start_with(spec, argv, environment)
+        })
+    }
+
+    /// As [`NodeShell::start_with`], the node in the process and DDS participant of `beside`
+    /// ([`RosNode::start_beside`]): two nodes of one process, as a component container.
+    pub fn start_beside(
+        program: &'static str,
+        name: &'static str,
+        extra: Vec<ParameterDeclaration>,
+        argv: &[String],
+        beside: &RosNode,
+    ) -> Self {
+        Self::start_from(program, name, extra, |spec| beside.start_beside(spec, argv))
+    }
+
+    fn start_from(
+        program: &'static str,
+        name: &'static str,
+        extra: Vec<ParameterDeclaration>,
+        start: impl FnOnce(NodeSpec) -> Result<RosNode, crate::node::StartupError>,
+    ) -> Self {
         let mut parameters = P::declarations();
         parameters.extend(extra);
         let spec = NodeSpec {
@@ -59,10 +84,7 @@ impl<P: Parameters> NodeShell<P> {
             parameters,
             undeclared: UndeclaredPolicy::IgnoreFromWildcardBlocks,
         };
-        let environment =
-            crate::DdsEnvironment::from_process().unwrap_or_else(|e| exit_bad_input(program, e));
-        let mut node = RosNode::start_with(spec, argv, environment)
-            .unwrap_or_else(|e| exit_bad_input(program, e));
+        let mut node = start(spec).unwrap_or_else(|e| exit_bad_input(program, e));
         let params = P::from_lookup(&|n| node.parameter(n));
         let params = match params {
             Ok(p) => p,

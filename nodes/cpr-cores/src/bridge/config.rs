@@ -34,6 +34,37 @@ impl Parity {
     }
 }
 
+/// Where the computed-torque controller runs (`controller` parameter).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerForm {
+    /// In its own process (`cpr-controller`): joint states out and effort commands in over
+    /// DDS, two hops per cycle.
+    Separate,
+    /// In the bridge's serial thread: each State reply goes through the controller core and
+    /// its torque is the next `SetTorques`, no DDS hop on the torque path; the node
+    /// `/cpr/cpr_controller` is served from the bridge process.
+    Composed,
+}
+
+impl ControllerForm {
+    /// `separate` | `composed`.
+    pub fn parse(text: &str) -> Option<ControllerForm> {
+        match text {
+            "separate" => Some(ControllerForm::Separate),
+            "composed" => Some(ControllerForm::Composed),
+            _ => None,
+        }
+    }
+
+    /// The parameter's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerForm::Separate => "separate",
+            ControllerForm::Composed => "composed",
+        }
+    }
+}
+
 /// Everything the bridge needs, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BridgeConfig {
@@ -59,6 +90,10 @@ pub struct BridgeConfig {
     /// reported as INFO "waiting for the drive" for this long, then as ERROR
     /// ([`super::report::waiting_for_drive`]).
     pub startup_grace: Duration,
+    /// Where the controller runs.
+    pub controller: ControllerForm,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start (a warning when not permitted).
+    pub lock_memory: bool,
 }
 
 impl Default for BridgeConfig {
@@ -80,6 +115,8 @@ impl Default for BridgeConfig {
             reconnect_max: Duration::from_secs(2),
             realtime_priority: 0,
             startup_grace: Duration::from_secs_f64(super::report::STARTUP_GRACE_S),
+            controller: ControllerForm::Separate,
+            lock_memory: false,
         }
     }
 }
@@ -175,6 +212,19 @@ pub fn declarations() -> Vec<ParameterDeclaration> {
                  for this long, ERROR after it (s); one that answered and then stopped is ERROR at once",
             )
             .float_range(0.0, 60.0, 0.0)
+            .read_only(),
+        ParameterDeclaration::new("controller", d.controller.name())
+            .description(
+                "where the controller runs: separate (the cpr-controller process, over DDS) | \
+                 composed (in the serial thread: the torque of each State reply is the next \
+                 SetTorques, no DDS hop; serves /cpr/cpr_controller from this process)",
+            )
+            .read_only(),
+        ParameterDeclaration::new("lock_memory", d.lock_memory)
+            .description(
+                "mlockall(MCL_CURRENT|MCL_FUTURE) at start, so no page fault can stall a cycle \
+                 (needs CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK; a warning otherwise)",
+            )
             .read_only(),
     ]
 }
@@ -291,6 +341,18 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         "startup_grace",
         f("startup_grace", d.startup_grace.as_secs_f64())?,
     )?;
+    let controller = match get("controller") {
+        None => d.controller,
+        Some(v) => v.as_str().and_then(ControllerForm::parse).ok_or_else(|| {
+            format!("parameter 'controller': {v:?} is not one of separate, composed")
+        })?,
+    };
+    let lock_memory = match get("lock_memory") {
+        None => d.lock_memory,
+        Some(v) => v
+            .as_bool()
+            .ok_or_else(|| format!("parameter 'lock_memory': {v:?} is not a boolean"))?,
+    };
     Ok(BridgeConfig {
         port,
         baud_rate,
@@ -308,6 +370,8 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         reconnect_max,
         realtime_priority,
         startup_grace,
+        controller,
+        lock_memory,
     })
 }
 
@@ -362,5 +426,20 @@ mod tests {
                 .startup_grace,
             Duration::from_millis(500)
         );
+    }
+
+    #[test]
+    fn the_controller_form_is_separate_unless_composed_is_asked_for() {
+        assert_eq!(with(&[]).unwrap().controller, ControllerForm::Separate);
+        assert_eq!(
+            with(&[("controller", "composed".into())])
+                .unwrap()
+                .controller,
+            ControllerForm::Composed
+        );
+        let e = with(&[("controller", "inline".into())]).unwrap_err();
+        assert!(e.contains("'controller'") && e.contains("inline"), "{e}");
+        let e = with(&[("lock_memory", "yes please".into())]).unwrap_err();
+        assert!(e.contains("'lock_memory'"), "{e}");
     }
 }

@@ -1,5 +1,7 @@
 # The real DCT0040 on /dev/ttyUSB0 (RS485 adapter). `cpr-launch launch-scripts/hardware.yaml [--record DIR]`
-# Variables: ${launch_dir} (this file's folder), ${run_dir}.
+# Variables: ${launch_dir} (this file's folder), ${run_dir}, ${controller} and
+# ${controller_process} (`--controller separate|composed`, default separate: composed runs
+# the controller in the bridge's serial thread and does not start cpr-controller).
 # ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
   # The recorder, only with `--record DIR`: started first, so the bag holds the whole run;
@@ -15,7 +17,7 @@ nodes:
     stop_timeout: 10
   - name: bridge
     executable: cpr-dct0040-bridge
-    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0"]
+    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0", -p, "controller:=${controller}"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
   # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,
@@ -30,8 +32,10 @@ nodes:
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 10
+  # Only in the separate form (composed: inside the bridge).
   - name: controller
     executable: cpr-controller
+    enabled: "${controller_process}"
     args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20

@@ -1,7 +1,9 @@
 # The whole stack on the simulated DCT0040; `cpr-launch sim` runs this file.
 # Variables: ${run_dir} (a fresh directory of this run), ${params} (the parameter file),
 # ${trajectory_mode}, ${auto_start}, ${kp}, ${kd}, ${chest_height} (from --mode: -0.128, or
-# off for the paper's free-motion trajectory), ${mode}.
+# off for the paper's free-motion trajectory), ${mode}, ${controller} (`--controller`:
+# separate, the default, or composed) and ${controller_process} (true for separate, empty for
+# composed).
 # ${record}: the bag directory of `--record DIR` (empty without it).
 nodes:
   # The recorder, only with `--record DIR`: started first, so the bag holds the whole run;
@@ -21,9 +23,12 @@ nodes:
     args: [--link, "${run_dir}/dct0040", --baud, "2000000", --params, "${params}", --chest-height, "${chest_height}"]
     ready: {file: "${run_dir}/dct0040", timeout: 10}
     realtime_priority: 20
+  # controller:=composed runs the controller in the bridge's serial thread (no DDS hop on the
+  # torque path) and serves /cpr/cpr_controller from this process; its gains then come with
+  # the node prefix (unprefixed -p are the bridge's; ignored by the bridge in separate form).
   - name: bridge
     executable: cpr-dct0040-bridge
-    args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040"]
+    args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040", -p, "controller:=${controller}", -p, "cpr_controller:kp:=${kp}", -p, "cpr_controller:kd:=${kd}"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
   # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,
@@ -38,8 +43,10 @@ nodes:
     args: [--ros-args, --params-file, "${params}"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 10
+  # Only in the separate form (composed: inside the bridge).
   - name: controller
     executable: cpr-controller
+    enabled: "${controller_process}"
     args: [--ros-args, --params-file, "${params}", -p, "kp:=${kp}", -p, "kd:=${kd}"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20

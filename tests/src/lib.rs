@@ -207,7 +207,15 @@ impl Stack {
     /// Starts simulator → bridge → IK → controller with `params/sim.yaml` plus `extra` `-p`
     /// overrides per node (node label → arguments after --ros-args).
     pub fn start(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
-        Stack::start_on(label, sim_args, extra, false)
+        Stack::start_on(label, sim_args, extra, false, false)
+    }
+
+    /// As [`Stack::start`] in the composed form: the bridge runs the controller in its
+    /// serial thread (`-p controller:=composed`) and serves /cpr/cpr_controller; no
+    /// cpr-controller process. The `extra` arguments of the label `controller` go to the
+    /// bridge with the node prefix (`-p kp:=…` becomes `-p cpr_controller:kp:=…`).
+    pub fn start_composed(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
+        Stack::start_on(label, sim_args, extra, false, true)
     }
 
     /// As [`Stack::start`], but on two "hosts" (ARCHITECTURE.md §9): the simulator and the bridge
@@ -215,7 +223,7 @@ impl Stack {
     /// later, probes included) in [`Stack::ns`]; the two are joined by a veth pair
     /// (drive host 10.231.0.1, node host 10.231.0.2), which [`Stack::set_link`] takes down and up.
     pub fn start_two_hosts(label: &str, sim_args: &[&str], extra: &[(&str, &[&str])]) -> Stack {
-        Stack::start_on(label, sim_args, extra, true)
+        Stack::start_on(label, sim_args, extra, true, false)
     }
 
     fn start_on(
@@ -223,6 +231,7 @@ impl Stack {
         sim_args: &[&str],
         extra: &[(&str, &[&str])],
         two_hosts: bool,
+        composed: bool,
     ) -> Stack {
         let ns = NetNs::new(label);
         let drive_host = two_hosts.then(|| {
@@ -279,6 +288,9 @@ impl Stack {
             ("cpr-ik", "ik"),
             ("cpr-controller", "controller"),
         ] {
+            if composed && node_label == "controller" {
+                continue;
+            }
             let mut c = if node_label == "bridge" {
                 stack.drive_ns().command(binary(name))
             } else {
@@ -291,6 +303,19 @@ impl Stack {
             for (who, args) in extra {
                 if *who == node_label {
                     c.args(*args);
+                }
+            }
+            if composed && node_label == "bridge" {
+                c.args(["-p", "controller:=composed"]);
+                for (who, args) in extra {
+                    if *who == "controller" {
+                        c.args(args.iter().map(|a| match a.split_once(":=") {
+                            Some((name, _)) if !name.contains(':') => {
+                                format!("cpr_controller:{a}")
+                            }
+                            _ => a.to_string(),
+                        }));
+                    }
                 }
             }
             stack.processes.push(ChildGuard::spawn(node_label, c));
@@ -664,4 +689,122 @@ pub fn make_realtime(pid: u32, priority: u8) -> bool {
         .stderr(std::process::Stdio::null())
         .status()
         .is_ok_and(|s| s.success())
+}
+
+/// Strokes measured from the platform's height z(t) (FK of the measured joints,
+/// /cpr/platform_position), and the checks of `cpr-launch sim --mode cpr`'s compressions
+/// (rate, depth), shared by the stack tests of both controller forms.
+pub mod compressions {
+    /// One stroke: when its bottom was reached (s) and how deep it went below the start (m).
+    pub struct Stroke {
+        pub bottom_time: f64,
+        pub depth: f64,
+    }
+    /// Strokes from z(t): a bottom is the lowest point between two returns to the start height.
+    pub fn strokes(samples: &[(f64, f64)], start_z: f64) -> Vec<Stroke> {
+        let mut out = Vec::new();
+        let mut in_stroke = false;
+        let mut lowest = (0.0, f64::INFINITY);
+        for &(t, z) in samples {
+            let depth = start_z - z;
+            if !in_stroke && depth > 0.02 {
+                in_stroke = true;
+                lowest = (t, z);
+            }
+            if in_stroke {
+                if z < lowest.1 {
+                    lowest = (t, z);
+                }
+                if depth < 0.005 {
+                    out.push(Stroke {
+                        bottom_time: lowest.0,
+                        depth: start_z - lowest.1,
+                    });
+                    in_stroke = false;
+                }
+            }
+        }
+        out
+    }
+
+    /// Start height: where the platform rests between strokes once compressions run (the
+    /// locked contact position), the most common upper level of z.
+    pub fn start_height(samples: &[(f64, f64)]) -> f64 {
+        let t_end = samples.last().map(|s| s.0).unwrap_or(0.0);
+        samples
+            .iter()
+            .filter(|s| s.0 > t_end - 20.0)
+            .map(|s| s.1)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// At least `min_strokes` strokes; see the comments for what each bound allows.
+    pub fn check(strokes: &[Stroke], expected_rate: f64, expected_depth: f64, min_strokes: usize) {
+        assert!(
+            strokes.len() >= min_strokes,
+            "only {} strokes",
+            strokes.len()
+        );
+        // Every stroke is judged, the first one included.
+        let judged = strokes;
+        let intervals: Vec<f64> = judged
+            .windows(2)
+            .map(|w| w[1].bottom_time - w[0].bottom_time)
+            .collect();
+        let rate = 60.0 / (intervals.iter().sum::<f64>() / intervals.len() as f64);
+        let depths: Vec<f64> = judged.iter().map(|s| s.depth).collect();
+        let mean_depth = depths.iter().sum::<f64>() / depths.len() as f64;
+        let worst_depth = depths
+            .iter()
+            .fold(0.0f64, |m, d| m.max((d - expected_depth).abs()));
+        eprintln!(
+            "{} strokes: rate {rate:.2}/min, depth mean {:.2} mm, worst error {:.2} mm",
+            judged.len(),
+            mean_depth * 1e3,
+            worst_depth * 1e3
+        );
+        assert!((rate - expected_rate).abs() <= 1.0, "rate {rate:.2}/min");
+        // The median, so that the few short strokes of a stalled host do not move it.
+        let mut sorted = depths.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median_depth = sorted[sorted.len() / 2];
+        assert!(
+            (median_depth - expected_depth).abs() <= 1e-3,
+            "median depth {:.2} mm (mean {:.2} mm)",
+            median_depth * 1e3,
+            mean_depth * 1e3
+        );
+        let listed: Vec<String> = depths.iter().map(|d| format!("{:.2}", d * 1e3)).collect();
+        let listed = listed.join(" ");
+        // Never deeper than the set depth + 1 mm: over-compression is what hurts a patient.
+        let deepest = depths.iter().fold(0.0f64, |m, d| m.max(*d));
+        assert!(
+            deepest <= expected_depth + 1e-3,
+            "a stroke {:.2} mm deep: {listed}",
+            deepest * 1e3
+        );
+        // Within ±1 mm stroke by stroke, but for strokes where a stall of this virtual machine
+        // longer than the bridge's 10-cycle limit zeroed the torque (the screws then lock and the
+        // stroke falls short; stalls of 22 ms are seen even idle, PERFORMANCE.md) or the probe
+        // missed the bottom samples: at most one stroke in five, each still at least 40 mm deep
+        // (the lock-step tests, nodes/cpr-sim/tests/compressions.rs, hold every stroke to ±1 mm
+        // on a simulated clock; this test is about the processes doing it on DDS).
+        let within = depths
+            .iter()
+            .filter(|d| (*d - expected_depth).abs() <= 1e-3)
+            .count();
+        assert!(
+            within * 5 >= depths.len() * 4,
+            "{within} of {} strokes within ±1 mm (worst {:.2} mm off): {listed}",
+            depths.len(),
+            worst_depth * 1e3
+        );
+        let shallowest = depths.iter().fold(f64::INFINITY, |m, d| m.min(*d));
+        assert!(
+            shallowest >= expected_depth - 13e-3,
+            "a stroke only {:.2} mm deep: {listed}",
+            shallowest * 1e3
+        );
+        eprintln!("depths (mm): {listed}");
+    }
 }

@@ -4,9 +4,16 @@
 //! Ctrl-C, SIGTERM, at `--duration`, or when a node critical to the loop dies; a node that is
 //! not (`critical: false`: the recorder) is restarted with backoff while CPR goes on.
 //!
-//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]`
-//! runs launch-scripts/sim.yaml (built in) on the simulated DCT0040;
-//! `cpr-launch FILE [--duration S] [--record DIR]` runs any launch file (`${record}` is DIR).
+//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]
+//! [--controller separate|composed]` runs launch-scripts/sim.yaml (built in) on the simulated
+//! DCT0040; `cpr-launch FILE [--duration S] [--record DIR] [--controller separate|composed]`
+//! runs any launch file (`${record}` is DIR).
+//!
+//! `--controller` (default `separate`) sets `${controller}` (the bridge's `controller`
+//! parameter) and `${controller_process}` (`true` for separate, empty for composed: the
+//! launch files start `cpr-controller` only then). Composed: the controller runs in the
+//! bridge's serial thread and serves `/cpr/cpr_controller` from the bridge process
+//! (nodes/cpr-dct0040-bridge/src/composed.rs).
 
 mod launch_file;
 mod restart;
@@ -51,10 +58,24 @@ enum Command {
         /// ROS 2 parameter file for every node (default: params/sim.yaml, built in).
         #[arg(long, value_name = "F")]
         params: Option<PathBuf>,
+        /// Where the controller runs: separate (the cpr-controller process) or composed (in
+        /// the bridge's serial thread, no DDS hop on the torque path).
+        #[arg(long, default_value = "separate", value_parser = CONTROLLER_FORMS)]
+        controller: String,
     },
     /// Any launch file (YAML, see launch-scripts/README.md).
     #[command(external_subcommand)]
     File(Vec<String>),
+}
+
+/// The values of `--controller`.
+const CONTROLLER_FORMS: [&str; 2] = ["separate", "composed"];
+
+/// `${controller}` and `${controller_process}` of a controller form.
+fn controller_variables(variables: &mut BTreeMap<String, String>, form: &str) {
+    variables.insert("controller".into(), form.to_string());
+    let process = if form == "separate" { "true" } else { "" };
+    variables.insert("controller_process".into(), process.into());
 }
 
 fn parse_duration(text: &str) -> Result<Duration, String> {
@@ -90,7 +111,9 @@ fn main() {
             duration,
             record,
             params,
+            controller,
         } => {
+            controller_variables(&mut variables, &controller);
             if let Some(dir) = record {
                 variables.insert("record".into(), record_dir(&dir));
             }
@@ -141,8 +164,20 @@ fn main() {
             let mut iter = args.into_iter();
             let file = iter.next().unwrap_or_default();
             let mut duration = None;
+            controller_variables(&mut variables, "separate");
             while let Some(arg) = iter.next() {
                 match arg.as_str() {
+                    "--controller" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--controller needs a value"));
+                        if !CONTROLLER_FORMS.contains(&value.as_str()) {
+                            bad_input(format!(
+                                "--controller {value}: not one of separate, composed"
+                            ));
+                        }
+                        controller_variables(&mut variables, &value);
+                    }
                     "--duration" => {
                         let value = iter
                             .next()

@@ -18,12 +18,16 @@ def generate_launch_description():
     params = LaunchConfiguration("params")
     port = LaunchConfiguration("port")
 
-    def node(executable, *args):
+    controller = LaunchConfiguration("controller")
+    # cpr-controller runs as its own process only in the separate form.
+    separate = IfCondition(PythonExpression(["'", controller, "' == 'separate'"]))
+
+    def node(executable, *args, condition=None):
         # Critical to the loop: when it exits, the whole launch shuts down (as cpr-launch
         # stops the set; every node stops in its own safe way on SIGINT).
         return ExecuteProcess(cmd=[PathJoinSubstitution([bin_dir, executable]), *args],
                               output="screen", name=executable,
-                              on_exit=Shutdown(reason=f"{executable} exited"))
+                              on_exit=Shutdown(reason=f"{executable} exited"), condition=condition)
 
     def observer(executable, *args):
         # Not critical to the loop (it only observes): respawned when it exits, as
@@ -36,6 +40,8 @@ def generate_launch_description():
         DeclareLaunchArgument("bin_dir", default_value=os.path.join(os.getcwd(), "target", "release")),
         DeclareLaunchArgument("params", default_value=os.path.join(os.getcwd(), "params", "hardware.yaml")),
         DeclareLaunchArgument("port", default_value="/dev/ttyUSB0"),
+        DeclareLaunchArgument("controller", default_value="separate",
+                              description="separate (cpr-controller process) | composed (in the bridge's serial thread)"),
         DeclareLaunchArgument("record", default_value="",
                               description="bag directory for cpr-recorder; empty: no recording"),
         # The recorder when record:=DIR is given, started first. Not critical to the loop:
@@ -49,11 +55,13 @@ def generate_launch_description():
             respawn_delay=1.0,
             condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         ),
-        node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port]),
+        # controller:=composed: the controller in the bridge's serial thread.
+        node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", port], "-p", ["controller:=", controller],
+             "-p", "lock_memory:=true"),
         # URDF, /tf_static and /tf for RViz2 and Foxglove.
         observer("cpr-state-publisher", *ros_args),
         node("cpr-ik", *ros_args),
-        node("cpr-controller", *ros_args),
+        node("cpr-controller", *ros_args, condition=separate),
         node("cpr-trajectory", *ros_args, "-p", "mode:=idle"),
         # Safety supervisor: trips the latched /cpr/estop on any limit.
         node("cpr-supervisor", *ros_args),

@@ -25,7 +25,11 @@ def generate_launch_description():
     kd = LaunchConfiguration("kd")
     chest_height = LaunchConfiguration("chest_height")
 
-    def node(executable, *args):
+    controller = LaunchConfiguration("controller")
+    # cpr-controller runs as its own process only in the separate form.
+    separate = IfCondition(PythonExpression(["'", controller, "' == 'separate'"]))
+
+    def node(executable, *args, condition=None):
         # Critical to the loop: when it exits, the whole launch shuts down (as cpr-launch
         # stops the set; every node stops in its own safe way on SIGINT).
         return ExecuteProcess(
@@ -33,6 +37,7 @@ def generate_launch_description():
             output="screen",
             name=executable,
             on_exit=Shutdown(reason=f"{executable} exited"),
+            condition=condition,
         )
 
     def observer(executable, *args):
@@ -57,6 +62,8 @@ def generate_launch_description():
         DeclareLaunchArgument("kd", default_value="200.0", description="50.0 for the paper's gains"),
         DeclareLaunchArgument("chest_height", default_value="-0.128",
                               description="simulated chest (m, cpr_base); off for paper-trajectory, as cpr-launch"),
+        DeclareLaunchArgument("controller", default_value="separate",
+                              description="separate (cpr-controller process) | composed (in the bridge's serial thread)"),
         DeclareLaunchArgument("record", default_value="",
                               description="bag directory for cpr-recorder; empty: no recording"),
         # The recorder when record:=DIR is given, started first. Not critical to the loop:
@@ -73,12 +80,16 @@ def generate_launch_description():
         node("dct0040-sim", "--link", link, "--baud", "2000000", "--params", params, "--chest-height", chest_height),
         # The link appears within a second; the nodes retry the port anyway.
         TimerAction(period=1.0, actions=[
-            node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link]),
+            # controller:=composed: the controller in the bridge's serial thread, serving
+            # /cpr/cpr_controller from the bridge process; its gains with the node prefix.
+            node("cpr-dct0040-bridge", *ros_args, "-p", ["port:=", link], "-p", ["controller:=", controller],
+                 "-p", ["cpr_controller:kp:=", kp], "-p", ["cpr_controller:kd:=", kd]),
             # URDF, /tf_static and /tf for RViz2 and Foxglove. Not critical to the loop (it
             # only observes): respawned if it dies, CPR goes on.
             observer("cpr-state-publisher", *ros_args),
             node("cpr-ik", *ros_args),
-            node("cpr-controller", *ros_args, "-p", ["kp:=", kp], "-p", ["kd:=", kd]),
+            node("cpr-controller", *ros_args, "-p", ["kp:=", kp], "-p", ["kd:=", kd],
+                 condition=separate),
         ]),
         TimerAction(period=3.0, actions=[
             node("cpr-trajectory", *ros_args, "-p", ["mode:=", mode], "-p", "auto_start:=true"),

@@ -17,7 +17,7 @@ nodes:
     stop_timeout: 10
   - name: bridge
     executable: cpr-dct0040-bridge
-    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0", -p, "controller:=${controller}"]
+    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0", -p, "controller:=${controller}", -p, "lock_memory:=true"]
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
   # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,

@@ -252,3 +252,48 @@ fn cpr_params_check(path: &std::path::Path) -> Result<(), String> {
         .map_err(|e| format!("--params {}: {e}", path.display()))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// launch-scripts/sim.yaml as `cpr-launch sim --controller FORM` reads it.
+    fn sim_launch(form: &str) -> LaunchFile {
+        let mut variables: BTreeMap<String, String> = [
+            ("run_dir", "/tmp/run"),
+            ("record", ""),
+            ("params", "/tmp/run/sim.yaml"),
+            ("trajectory_mode", "continuous"),
+            ("auto_start", "true"),
+            ("kp", "10000.0"),
+            ("kd", "200.0"),
+            ("chest_height", "-0.128"),
+            ("mode", "cpr"),
+        ]
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .into();
+        controller_variables(&mut variables, form);
+        LaunchFile::parse(SIM_LAUNCH, "launch-scripts/sim.yaml", &variables).unwrap()
+    }
+
+    #[test]
+    fn the_composed_form_starts_no_controller_process_and_tells_the_bridge() {
+        let separate = sim_launch("separate");
+        let composed = sim_launch("composed");
+        let names = |l: &LaunchFile| l.nodes.iter().map(|n| n.name.clone()).collect::<Vec<_>>();
+        assert!(names(&separate).contains(&"controller".to_string()));
+        assert!(!names(&composed).contains(&"controller".to_string()));
+        let bridge = |l: &LaunchFile| {
+            l.nodes
+                .iter()
+                .find(|n| n.name == "bridge")
+                .map(|n| n.args.clone())
+                .unwrap()
+        };
+        assert!(bridge(&composed).contains(&"controller:=composed".to_string()));
+        assert!(bridge(&separate).contains(&"controller:=separate".to_string()));
+        // The controller's gains reach the composed controller with its node prefix.
+        assert!(bridge(&composed).contains(&"cpr_controller:kp:=10000.0".to_string()));
+        assert!(!composed.stop_order.contains(&"controller".to_string()));
+    }
+}

@@ -323,7 +323,12 @@ impl Stack {
         // As launch-scripts/sim.yaml runs them: the loop's processes SCHED_FIFO 20, so the
         // test harness, probes and the rest of a loaded host cannot delay a cycle (as root,
         // as CI runs; the normal scheduler otherwise).
-        stack.make_realtime(&["dct0040-sim", "bridge", "controller"], 20);
+        let loop_processes: &[&str] = if composed {
+            &["dct0040-sim", "bridge"]
+        } else {
+            &["dct0040-sim", "bridge", "controller"]
+        };
+        stack.make_realtime(loop_processes, 20);
         stack.make_realtime(&["ik"], SETPOINT_CHAIN_PRIORITY);
         stack
     }

@@ -220,7 +220,7 @@ fn the_composed_control_cycle_does_not_allocate() {
     // Setpoints at home (θ = 0, where the fake drive's encoders stay) as the trajectory
     // and IK would send them, the e-stop once (zero torque, latched, then a reset).
     let mut k = 0u64;
-    while t0.elapsed() < Duration::from_millis(600) {
+    while t0.elapsed() < Duration::from_millis(1200) {
         let now = clock.now();
         composed.setpoint.write(&SetpointInput {
             target: JointTarget {
@@ -255,8 +255,11 @@ fn the_composed_control_cycle_does_not_allocate() {
     );
     assert!(cycles > 300, "only {cycles} cycles");
     assert!(p1 - p0 > 300, "the controller ran {} cycles", p1 - p0);
-    // The e-stop and the reset were taken up by the serial thread.
+    // The e-stop and the reset were taken up by the serial thread, and the once-a-second
+    // copy of the core for the diagnostics was made within the counted time (the window
+    // turns 1 s after the loop started).
     assert!(lock(&composed.reset_answer).is_some());
+    assert!(lock(&composed.snapshot).is_some());
     // The port-path check (every 50 ms) allocates its C string; nothing else may.
     assert!(
         allocations * 10 < cycles,

@@ -4,9 +4,16 @@
 //! Ctrl-C, SIGTERM, at `--duration`, or when a node critical to the loop dies; a node that is
 //! not (`critical: false`: the recorder) is restarted with backoff while CPR goes on.
 //!
-//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]`
-//! runs launch-scripts/sim.yaml (built in) on the simulated DCT0040;
-//! `cpr-launch FILE [--duration S] [--record DIR]` runs any launch file (`${record}` is DIR).
+//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]
+//! [--controller separate|composed]` runs launch-scripts/sim.yaml (built in) on the simulated
+//! DCT0040; `cpr-launch FILE [--duration S] [--record DIR] [--controller separate|composed]`
+//! runs any launch file (`${record}` is DIR).
+//!
+//! `--controller` (default `separate`) sets `${controller}` (the bridge's `controller`
+//! parameter) and `${controller_process}` (`true` for separate, empty for composed: the
+//! launch files start `cpr-controller` only then). Composed: the controller runs in the
+//! bridge's serial thread and serves `/cpr/cpr_controller` from the bridge process
+//! (nodes/cpr-dct0040-bridge/src/composed.rs).
 
 mod launch_file;
 mod restart;
@@ -52,10 +59,24 @@ enum Command {
         /// ROS 2 parameter file for every node (default: params/sim.yaml, built in).
         #[arg(long, value_name = "F")]
         params: Option<PathBuf>,
+        /// Where the controller runs: separate (the cpr-controller process) or composed (in
+        /// the bridge's serial thread, no DDS hop on the torque path).
+        #[arg(long, default_value = "separate", value_parser = CONTROLLER_FORMS)]
+        controller: String,
     },
     /// Any launch file (YAML, see launch-scripts/README.md).
     #[command(external_subcommand)]
     File(Vec<String>),
+}
+
+/// The values of `--controller`.
+const CONTROLLER_FORMS: [&str; 2] = ["separate", "composed"];
+
+/// `${controller}` and `${controller_process}` of a controller form.
+fn controller_variables(variables: &mut BTreeMap<String, String>, form: &str) {
+    variables.insert("controller".into(), form.to_string());
+    let process = if form == "separate" { "true" } else { "" };
+    variables.insert("controller_process".into(), process.into());
 }
 
 fn parse_duration(text: &str) -> Result<Duration, String> {
@@ -104,7 +125,9 @@ fn main() {
             duration,
             record,
             params,
+            controller,
         } => {
+            controller_variables(&mut variables, &controller);
             if let Some(dir) = record {
                 variables.insert("record".into(), record_dir(&dir));
             }
@@ -155,8 +178,20 @@ fn main() {
             let mut iter = args.into_iter();
             let file = iter.next().unwrap_or_default();
             let mut duration = None;
+            controller_variables(&mut variables, "separate");
             while let Some(arg) = iter.next() {
                 match arg.as_str() {
+                    "--controller" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--controller needs a value"));
+                        if !CONTROLLER_FORMS.contains(&value.as_str()) {
+                            bad_input(format!(
+                                "--controller {value}: not one of separate, composed"
+                            ));
+                        }
+                        controller_variables(&mut variables, &value);
+                    }
                     "--duration" => {
                         let value = iter
                             .next()
@@ -230,4 +265,49 @@ fn cpr_params_check(path: &std::path::Path) -> Result<(), String> {
     yaml_rust2::YamlLoader::load_from_str(&text)
         .map_err(|e| format!("--params {}: {e}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// launch-scripts/sim.yaml as `cpr-launch sim --controller FORM` reads it.
+    fn sim_launch(form: &str) -> LaunchFile {
+        let mut variables: BTreeMap<String, String> = [
+            ("run_dir", "/tmp/run"),
+            ("record", ""),
+            ("params", "/tmp/run/sim.yaml"),
+            ("trajectory_mode", "continuous"),
+            ("auto_start", "true"),
+            ("kp", "10000.0"),
+            ("kd", "200.0"),
+            ("chest_height", "-0.128"),
+            ("mode", "cpr"),
+        ]
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .into();
+        controller_variables(&mut variables, form);
+        LaunchFile::parse(SIM_LAUNCH, "launch-scripts/sim.yaml", &variables).unwrap()
+    }
+
+    #[test]
+    fn the_composed_form_starts_no_controller_process_and_tells_the_bridge() {
+        let separate = sim_launch("separate");
+        let composed = sim_launch("composed");
+        let names = |l: &LaunchFile| l.nodes.iter().map(|n| n.name.clone()).collect::<Vec<_>>();
+        assert!(names(&separate).contains(&"controller".to_string()));
+        assert!(!names(&composed).contains(&"controller".to_string()));
+        let bridge = |l: &LaunchFile| {
+            l.nodes
+                .iter()
+                .find(|n| n.name == "bridge")
+                .map(|n| n.args.clone())
+                .unwrap()
+        };
+        assert!(bridge(&composed).contains(&"controller:=composed".to_string()));
+        assert!(bridge(&separate).contains(&"controller:=separate".to_string()));
+        // The controller's gains reach the composed controller with its node prefix.
+        assert!(bridge(&composed).contains(&"cpr_controller:kp:=10000.0".to_string()));
+        assert!(!composed.stop_order.contains(&"controller".to_string()));
+    }
 }

@@ -41,7 +41,7 @@ use tokio::sync::Notify;
 /// Words of a [`SetpointInput`].
 pub const SETPOINT_WORDS: usize = 11;
 /// Words of a [`Published`].
-pub const PUBLISHED_WORDS: usize = 34;
+pub const PUBLISHED_WORDS: usize = 35;
 
 /// A joint setpoint as the DDS side received it (node time).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,6 +160,7 @@ impl Words<PUBLISHED_WORDS> for Published {
         o[30] = w(c.stamp);
         o[31] = self.faults;
         o[32] = self.rejected_setpoints;
+        o[34] = w(c.feedforward_force);
         o[33] = match self.last_rejection {
             None => 0,
             Some(SetpointRejection::NotFinite) => 1,
@@ -189,6 +190,7 @@ impl Words<PUBLISHED_WORDS> for Published {
                 measurement_age: f(o[23]),
                 load: v3(&o[24..27]),
                 external_force: v3(&o[27..30]),
+                feedforward_force: f(o[34]),
                 stamp: f(o[30]),
             },
             faults: o[31],
@@ -306,6 +308,7 @@ impl ComposedController {
             measurement_age: 0.0,
             load: Vector3::zeros(),
             external_force: Vector3::zeros(),
+            feedforward_force: 0.0,
             stamp: now,
         };
         Some(self.published(PublishedKind::Estop, cycle))

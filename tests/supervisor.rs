@@ -181,7 +181,10 @@ fn tracking_error_limit_trips_and_reset_waits_for_the_cause_to_go() {
         stack.echo("estop", "std_msgs/msg/Bool", 1, 1.5).is_empty(),
         "no e-stop while compressing within the limits"
     );
-    // A limit below the running error (µm while compressing).
+    // A limit below the running error (µm while compressing), judged sample by sample: with
+    // the load feed-forward the error crosses zero within each stroke and rests near zero
+    // at the top, so no 50 ms stretch above 0.1 µm is guaranteed.
+    param_set(&stack, "tracking_error_hold", "0.0");
     param_set(&stack, "max_tracking_error", "1.0e-7");
     assert!(
         wait_estop(&stack, true, 5.0),

@@ -265,10 +265,12 @@ pub struct Analyzer {
     plots: Option<Box<PlotRecorders>>,
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct PlotRecorders {
     overlay: OverlayRecorder,
     poses: PoseRecorder,
+    /// The robot the figure of the robot is drawn from.
+    robot: cpr_model::RobotModel,
 }
 
 impl Default for Analyzer {
@@ -340,8 +342,18 @@ impl Analyzer {
     /// over its cycle and the joint states at its top and bottom (it decodes every joint
     /// state, which the report alone does not).
     pub fn for_plots() -> Self {
+        Analyzer::for_plots_of(cpr_model::RobotModel::prototype())
+    }
+
+    /// As [`Analyzer::for_plots`], the robot figure drawn from `robot` (a robot whose
+    /// geometry differs from the prototype's: `cpr-bag plot --params`).
+    pub fn for_plots_of(robot: cpr_model::RobotModel) -> Self {
         Analyzer {
-            plots: Some(Box::default()),
+            plots: Some(Box::new(PlotRecorders {
+                overlay: OverlayRecorder::default(),
+                poses: PoseRecorder::default(),
+                robot,
+            })),
             ..Analyzer::new()
         }
     }
@@ -836,7 +848,7 @@ impl Analyzer {
         let (traces, robot) = match &self.plots {
             Some(p) => (
                 p.overlay.traces().to_vec(),
-                self.robot_figure(p.poses.poses(), p.overlay.traces()),
+                self.robot_figure(&p.robot, p.poses.poses(), p.overlay.traces()),
             ),
             None => (Vec::new(), Err("not recorded".into())),
         };
@@ -1122,9 +1134,11 @@ impl Analyzer {
 
 impl Analyzer {
     /// The robot at the top and the bottom of the stroke of median depth, drawn from the
-    /// prototype model (`RobotModel::prototype`, paper Tables I–II) at the measured joints.
+    /// plots' robot model (the prototype, paper Tables I–II, unless `--params`) at the
+    /// measured joints.
     fn robot_figure(
         &self,
+        model: &cpr_model::RobotModel,
         poses: &[StrokePose],
         traces: &[series::StrokeTrace],
     ) -> Result<RobotFigure, String> {
@@ -1141,11 +1155,10 @@ impl Analyzer {
             .find(|t| t.stroke == pose.stroke)
             .map(|t| t.depth0)
             .unwrap_or(0.0);
-        let model = cpr_model::RobotModel::prototype();
         Ok(RobotFigure {
             pose,
-            top: series::robot_drawing(&model, &pose.top.1)?,
-            bottom: series::robot_drawing(&model, &pose.bottom.1)?,
+            top: series::robot_drawing(model, &pose.top.1)?,
+            bottom: series::robot_drawing(model, &pose.bottom.1)?,
             measured_z: (start_z - depth0, start_z - stroke.depth),
         })
     }

@@ -53,6 +53,11 @@ enum Command {
         /// Output directory (created if missing).
         #[arg(long, default_value = "cpr-bag-plots")]
         out: PathBuf,
+        /// ROS 2 parameter file with the robot's geometry.* and dynamics.* (its `/**` block,
+        /// as cpr-description reads it) for the figure of the robot; default: the prototype
+        /// (paper Tables I–II).
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
     },
     /// One CSV file per topic.
     Export {
@@ -121,7 +126,13 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { bag, json } => info(&bag, json),
         Command::Report { bag, json } => report(&bag, json),
-        Command::Plot { bag, out } => plot_cmd(&bag, &out),
+        Command::Plot { bag, out, params } => match robot_model(params.as_deref()) {
+            Ok(robot) => plot_cmd(&bag, &out, robot),
+            Err(e) => {
+                eprintln!("{PROGRAM}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        },
         Command::Export { bag, out, topics } => export_cmd(&bag, &out, &topics),
         Command::Recover { bag, json } => recover(&bag, json),
         // Not reached: `play` as the first argument goes to the player before clap parses
@@ -379,8 +390,20 @@ fn report(path: &Path, json: bool) -> Outcome {
     Ok(pass.damage)
 }
 
-fn plot_cmd(path: &Path, dir: &Path) -> Outcome {
-    let (a, pass) = bag::analyse_with(path, cpr_bag::analysis::Analyzer::for_plots())?;
+/// The robot of `--params FILE` (the prototype without it).
+fn robot_model(params: Option<&Path>) -> Result<cpr_model::RobotModel, String> {
+    let Some(path) = params else {
+        return Ok(cpr_model::RobotModel::prototype());
+    };
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("--params {}: {e}", path.display()))?;
+    let source = format!("--params {}", path.display());
+    let params = cpr_description::params_from_yaml(&text, &source)?;
+    cpr_model::RobotModel::new(params).map_err(|e| format!("{source}: {e}"))
+}
+
+fn plot_cmd(path: &Path, dir: &Path, robot: cpr_model::RobotModel) -> Outcome {
+    let (a, pass) = bag::analyse_with(path, cpr_bag::analysis::Analyzer::for_plots_of(robot))?;
     let files = plot::write_all(dir, &a.plot_data()).map_err(Failure::Output)?;
     for f in files {
         println!("{}", f.display());

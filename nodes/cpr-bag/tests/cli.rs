@@ -326,6 +326,32 @@ fn bad_input_is_one_line_and_exit_2() {
     assert_eq!(String::from_utf8_lossy(&out.stderr).lines().count(), 1);
     let out = cpr_bag(&["frobnicate", "x"]);
     assert_eq!(out.status.code(), Some(2));
+    // `plot --params`: a missing file and a geometry that is not a number, each one line
+    // naming the file (and the key), before the bag is read.
+    let bad_geometry = dir.path().join("bad.yaml");
+    std::fs::write(
+        &bad_geometry,
+        "/**:\n  ros__parameters:\n    geometry:\n      leg_length: long\n",
+    )
+    .unwrap();
+    for (params, names) in [
+        (&missing, "missing"),
+        (&bad_geometry, "geometry.leg_length"),
+    ] {
+        let out = cpr_bag(&[
+            "plot",
+            junk.to_str().unwrap(),
+            "--params",
+            params.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("--params") && stderr.contains(names),
+            "{stderr}"
+        );
+    }
 }
 
 /// `cpr-bag play` runs `cpr-play`: a copy of cpr-bag (hard link where possible) alone in a

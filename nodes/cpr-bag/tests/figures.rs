@@ -190,3 +190,33 @@ fn every_figure_is_written_as_valid_png_and_svg() {
     let svg = std::fs::read_to_string(dir.path().join("depth_per_stroke.svg")).unwrap();
     assert_eq!(svg.matches("<circle").count() as u64, fx.truth.compressions);
 }
+
+#[test]
+fn the_robot_figure_of_another_robot_is_that_robots_forward_kinematics() {
+    // Legs 10 % longer than the prototype's: the same measured joints put its platform
+    // elsewhere, and the figure follows the robot it is given (`cpr-bag plot --params`).
+    let mut params = cpr_model::RobotParams::prototype();
+    params.geometry.leg_length *= 1.1;
+    let robot = RobotModel::new(params).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let bag_dir = dir.path().join("bag");
+    let profile = Profile {
+        duration_s: 10.0,
+        ..Profile::default()
+    };
+    write_bag(&bag_dir, &profile, Default::default()).unwrap();
+    let (a, _) = bag::analyse_with(&bag_dir, Analyzer::for_plots_of(robot)).unwrap();
+    let data = a.plot_data();
+    let f = data.robot.as_ref().expect("a typical stroke with joints");
+    let (_, q) = f.pose.bottom;
+    let fk = forward_kinematics_from_screw_angles(&robot, &Vector3::from(q)).unwrap();
+    let prototype =
+        forward_kinematics_from_screw_angles(&RobotModel::prototype(), &Vector3::from(q)).unwrap();
+    assert!((f.bottom.platform - fk.platform_position).norm() < 1e-9);
+    assert!(
+        (fk.platform_position - prototype.platform_position).norm() > 1e-3,
+        "the longer legs move the platform: {:?} vs {:?}",
+        fk.platform_position,
+        prototype.platform_position
+    );
+}

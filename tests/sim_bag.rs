@@ -209,6 +209,19 @@ fn cpr_bag_and_outside_readers_take_the_simulated_bag_as_a_recorded_one() {
         (clocks - 100.0 * SECONDS).abs() <= 2.0,
         "{clocks} /clock messages"
     );
+    // The state publisher's core: the URDF and /tf_static once (latched), /tf at its
+    // 50 Hz of the joint states' stamps.
+    assert_eq!(
+        topics["/robot_description"]["count"], 1,
+        "{}",
+        topics["/robot_description"]
+    );
+    assert_eq!(topics["/tf_static"]["count"], 1, "{}", topics["/tf_static"]);
+    let transforms = topics["/tf"]["count"].as_f64().unwrap();
+    assert!(
+        (transforms - 50.0 * SECONDS).abs() <= 2.0,
+        "{transforms} /tf messages in {SECONDS} s"
+    );
 
     // rosbags reads it and computes each topic's RIHS01 type hash from the bag's definition:
     // equal to the hash recorded for the topic (the checker exits 0 only then; `computed` is

@@ -100,4 +100,12 @@ pub const CPR_TOPICS: &[(&str, &str, TopicRole)] = &[
         "diagnostic_msgs/msg/DiagnosticArray",
         TopicRole::Event,
     ),
+    // cpr-state-publisher, as robot_state_publisher and tf2's broadcasters.
+    (
+        "/robot_description",
+        "std_msgs/msg/String",
+        TopicRole::Latched,
+    ),
+    ("/tf_static", "tf2_msgs/msg/TFMessage", TopicRole::Latched),
+    ("/tf", "tf2_msgs/msg/TFMessage", TopicRole::Transforms),
 ];

@@ -13,6 +13,7 @@
 //! | [`supervisor`] | cpr-supervisor | liveness, force, depth, tracking → latched e-stop |
 //! | [`observer`] | (controller, supervisor) | the one load observer |
 //! | [`load_model`] | (controller) | the chest identified on line, for the load feed-forward |
+//! | [`state_publisher`] | cpr-state-publisher | /robot_description, /tf_static, /tf from the joint states |
 //! | [`robot`] | (every node with a model) | the robot-model parameters |
 //! | [`vocabulary`] | (all, and the bag analysis) | phases, modes, guideline ranges |
 //!
@@ -27,6 +28,7 @@ pub mod messages;
 pub mod observer;
 pub mod presets;
 pub mod robot;
+pub mod state_publisher;
 pub mod supervisor;
 pub mod trajectory;
 pub mod vocabulary;

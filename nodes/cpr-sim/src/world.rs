@@ -27,6 +27,7 @@ use cpr_cores::controller::{ControllerCore, ControllerParams};
 use cpr_cores::ik::{IkCore, IkParams};
 use cpr_cores::messages;
 use cpr_cores::robot::robot_model;
+use cpr_cores::state_publisher::{static_tf_message, StatePublisher, StatePublisherParams};
 use cpr_cores::supervisor::{EstopReaction, SupervisorCore, SupervisorParams};
 use cpr_cores::trajectory::{EventLevel, Phase, TrajectoryCore, TrajectoryParams};
 use cpr_cores::vocabulary::Mode;
@@ -271,6 +272,9 @@ pub struct World {
     killed: Vec<Node>,
     hop: Nanos,
     bag: Option<BagSink>,
+    /// The state publisher's core: /tf into the bag from the recorded joint states (the
+    /// recorder records what `cpr-state-publisher` publishes; nothing in the loop reads it).
+    transforms: Option<StatePublisher>,
     trace: Trace,
     trajectory_period: Nanos,
     supervisor_period: Nanos,
@@ -377,6 +381,15 @@ impl World {
                 Some(dir) => Some(BagSink::create(dir)?),
                 None => None,
             },
+            transforms: match &options.record {
+                Some(_) => {
+                    let description = cpr_description::Description::new(model)
+                        .map_err(|e| format!("{source}: the robot description: {e}"))?;
+                    let params: StatePublisherParams = typed(&file, "cpr_state_publisher", source)?;
+                    Some(StatePublisher::new(description, &params))
+                }
+                None => None,
+            },
             trace: Trace::default(),
             trajectory_period: period(trajectory_params.rate_hz),
             supervisor_period: period(supervisor_params.check_rate_hz),
@@ -394,6 +407,14 @@ impl World {
         world.schedule(ns(0.004), Event::SupervisorReport);
         world.schedule(ns(0.5), Event::Diagnostics);
         world.schedule(0, Event::ClockTick);
+        // The state publisher's latched messages, at its start: the URDF and /tf_static.
+        if let (Some(bag), Some(transforms)) = (world.bag.as_mut(), world.transforms.as_ref()) {
+            let (now, log) = (EPOCH_S * 1_000_000_000, EPOCH_S * 1_000_000_000 + world.hop);
+            let urdf = cpr_msgs::std_msgs::String::new(transforms.description().urdf());
+            bag.write("/robot_description", &urdf, now, log)?;
+            let fixed = static_tf_message(transforms.description(), stamp(0));
+            bag.write("/tf_static", &fixed, now, log)?;
+        }
         for e in world.options.faults.events.clone() {
             world.schedule(ns(e.at()), Event::Scripted(e));
         }
@@ -483,6 +504,13 @@ impl World {
             self.now + EPOCH_S * 1_000_000_000,
             log + EPOCH_S * 1_000_000_000,
         );
+        if let (Message::JointState(m), Some(transforms)) = (message, self.transforms.as_mut()) {
+            // As cpr-state-publisher would: /tf at its publish_frequency of the joint states'
+            // stamps, one hop after each.
+            if let Ok(Some(tf)) = transforms.joint_state(m) {
+                bag.write("/tf", &tf, t, t + self.hop)?;
+            }
+        }
         match message {
             Message::JointState(m) => bag.write(topic, m, now, t),
             Message::Effort(m) => bag.write(topic, m, now, t),

@@ -1,17 +1,19 @@
 //! `cpr-state-publisher [--ros-args ...]`: robot_state_publisher for the CPR robot, a thin
-//! shell over `cpr_state_publisher::StatePublisher` (the rules are documented and tested
+//! shell over `cpr_cores::state_publisher::StatePublisher` (the rules are documented and tested
 //! there). Publishes the URDF on /robot_description and the fixed transforms on /tf_static
 //! once (both reliable, transient local, keep last 1, so late joiners get them), and per
 //! due /cpr/joint_states sample the moving links on /tf (reliable, volatile, keep last 100,
 //! stamped with the joint state's stamp) at `publish_frequency`.
 
 use cpr_cores::robot::{robot_model, robot_parameter_declarations};
+use cpr_cores::state_publisher::{
+    check_params, static_tf_message, StatePublisher, StatePublisherParams,
+};
 use cpr_description::Description;
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::String as StringMsg;
 use cpr_msgs::tf2_msgs::TFMessage;
 use cpr_ros::{shutdown_signal, time, NodeShell, RateLimitedLog, StartupError, TopicRole};
-use cpr_state_publisher::{check_params, static_tf_message, StatePublisher, StatePublisherParams};
 use futures::StreamExt;
 use std::time::Duration;
 

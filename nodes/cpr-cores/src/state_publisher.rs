@@ -1,14 +1,15 @@
 //! What robot_state_publisher does, for the closed chain of the 3-PUU CPR robot (Li & Xu):
 //! the URDF for /robot_description, the fixed transforms for /tf_static and, from the measured
 //! /cpr/joint_states, the moving links for /tf. Pure (no I/O, no clocks): the binary
-//! `cpr-state-publisher` (src/main.rs) moves these messages over DDS.
+//! `cpr-state-publisher` (nodes/cpr-state-publisher/src/main.rs) moves these messages over
+//! DDS, and the lock-step simulation (`cpr-sim`) writes them into its bag.
 //!
 //! robot_state_publisher itself cannot do it: only the three screw angles are measured and
 //! the URDF tree cuts the chain's three loops, so the other joints follow from forward
 //! kinematics (eq 2 and the three spheres, `nodes/cpr-model/src/kinematics.rs`), as
 //! `cpr_description::Description::link_poses` computes them.
 
-use cpr_cores::messages::screw_values;
+use crate::messages::screw_values;
 use cpr_description::{Description, LinkPoses, Transform};
 use cpr_msgs::builtin_interfaces::Time;
 use cpr_msgs::diagnostics::{Level, Status};

@@ -1,5 +1,5 @@
 use super::*;
-use cpr_cores::messages::joint_state;
+use crate::messages::joint_state;
 use cpr_description::skeleton;
 use cpr_model::kinematics::inverse_kinematics;
 use cpr_model::RobotModel;

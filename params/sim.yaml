@@ -46,6 +46,14 @@
   ros__parameters:
     min_conditioning_index: 0.05
 
+/cpr/cpr_trajectory:
+  ros__parameters:
+    # The chest probe before the first stroke (18 mm at 30 mm/s, below the 20 mm at which analyses count a stroke) judges the set depth against
+    # these limits: keep them the supervisor's max_force and the controller's torque_limit.
+    chest_probe_depth: 0.018
+    max_force: 1000.0
+    torque_limit: 0.5
+
 /cpr/cpr_supervisor:
   ros__parameters:
     # Freshness: 0.2 s on hardware; 0.5 s here, for a loaded 2-core simulator host (gaps of

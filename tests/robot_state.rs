@@ -106,8 +106,9 @@ fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
         "cpr-state-publisher",
         &["-p", &format!("publish_frequency:={PUBLISH_FREQUENCY:?}")],
     );
-    // Everything below joins after the publisher sent /robot_description and /tf_static.
-    std::thread::sleep(Duration::from_secs(3));
+    // Everything below joins after the publisher sent /robot_description and /tf_static, and
+    // once compressions run (a fixed wait was too short for a loaded machine's start-up).
+    stack.wait_for_phase("ACTIVE", 1, Duration::from_secs(40));
     let bag = stack.run_dir.join("bag");
     let mut recorder = stack.ns.command(binary("cpr-recorder"));
     recorder.args(["--ros-args", "-p", &format!("output:={}", bag.display())]);

@@ -66,7 +66,16 @@ fn services_drive_compressions_and_the_status_reports_them() {
     let home = -0.1245;
     let (lines, stderr) = scenario(
         "traj-services",
-        &["--ros-args", "-p", "mode:=continuous"],
+        // No chest probe: the peer's platform follows the setpoints with no chest under it,
+        // and this test times the service flow (the probe: nodes/cpr-cores/tests/chest_probe.rs
+        // and the lock-step runs of cpr-sim).
+        &[
+            "--ros-args",
+            "-p",
+            "mode:=continuous",
+            "-p",
+            "chest_probe_depth:=0.0",
+        ],
         &[
             "--initial",
             "0,0,-0.1245",
@@ -205,7 +214,7 @@ fn run_time_parameter_changes_apply_at_the_next_stroke() {
     let probe = binary("cpr-probe").display().to_string();
     let (lines, stderr) = scenario(
         "traj-params",
-        &[],
+        &["--ros-args", "-p", "chest_probe_depth:=0.0"],
         &[
             "--probe",
             &probe,

@@ -5,6 +5,14 @@ use cpr_model::params::PARAMETER_NAMES;
 use cpr_model::{ModelError, RobotModel, RobotParams};
 use cpr_params::ParameterDeclaration;
 
+/// The prototype's largest screw torque (N·m per screw): the default `torque_limit` of the
+/// controller, the bridge and the trajectory's chest probe.
+pub const PROTOTYPE_TORQUE_LIMIT: f64 = 0.5;
+
+/// The supervisor's default force limit (N): `max_force` of the supervisor and of the
+/// trajectory's chest probe.
+pub const DEFAULT_MAX_FORCE: f64 = 1000.0;
+
 /// Read-only declarations of the 14 model parameters, with the prototype's values as defaults.
 pub fn robot_parameter_declarations() -> Vec<ParameterDeclaration> {
     let p = RobotParams::prototype();

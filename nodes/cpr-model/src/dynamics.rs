@@ -216,6 +216,19 @@ pub fn potential_energy(model: &RobotModel, configuration: &Configuration) -> f6
         + model.platform_equivalent_mass * g * configuration.platform_position.z
 }
 
+/// The screw torques that hold the platform at rest at `position` against gravity and an
+/// external force `force` on it (N, +z up): τ = G − r J⁻ᵀ F (eq 23 with θ̇ = θ̈ = 0, the load
+/// torque of [`load_torque`]).
+pub fn static_torque(
+    model: &RobotModel,
+    position: &Vector3<f64>,
+    force: &Vector3<f64>,
+) -> Result<Vector3<f64>, ModelError> {
+    let angles = crate::kinematics::screw_angles_at(model, position)?;
+    let terms = forward_terms(model, &angles, &Vector3::zeros())?;
+    Ok(terms.bias - terms.jacobian_inverse.transpose() * force * model.torque_per_nut_force)
+}
+
 /// The force on the platform that explains a load torque τ_d: from τ = … − r J⁻ᵀ F_ext
 /// (virtual work with an external force F on the platform), F_ext = −Jᵀ τ_d / r (N, +z up).
 pub fn external_force(

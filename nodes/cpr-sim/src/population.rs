@@ -8,20 +8,22 @@
 //! controller during compressions (every screw's position error of every controller state,
 //! rad), and the static torque the patient needs at the set depth.
 //!
-//! Outcome (there is no refusal logic in the stack yet; these name what happened):
-//! - **refused**: the patient could not be compressed at all (compressions never started,
-//!   or no stroke reached 20 mm). On the ideal plant this is a patient whose chest needs
-//!   more than the supervisor's `max_force` (1000 N in params/sim.yaml) at the set depth: the
-//!   supervisor trips in the first stroke (the trip is in [`PatientResult::trips`]);
-//! - **reduced**: more than [`REDUCED_FRACTION`] of the strokes fell short of the set depth
-//!   by more than 1 mm;
+//! Outcome, as the trajectory's chest probe (`cpr_cores::trajectory::probe`) decides it
+//! before the first stroke, and as the strokes then went:
+//! - **refused**: no stroke reached 20 mm — the probe refused the patient (its log line is
+//!   [`PatientResult::probe`]: the force the set depth needs, the depth the robot can
+//!   deliver), or something else stopped the run (a supervisor trip, in
+//!   [`PatientResult::trips`]);
+//! - **reduced**: the probe reduced the depth (`set_depth_m` below `requested_depth_m`), or
+//!   more than [`REDUCED_FRACTION`] of the strokes fell more than 1 mm short of the set depth;
 //! - **treated**: the others.
+//!
+//! Strokes are judged against the depth compressed at (`set_depth_m`, the reduced one for a
+//! reduced patient).
 
 use crate::strokes::{compressions_start, strokes};
 use crate::SimOptions;
-use cpr_model::dynamics::forward_terms;
-use cpr_model::kinematics::screw_angles_at;
-use cpr_model::RobotModel;
+use cpr_model::dynamics::static_torque;
 use dct0040_sim::ChestModel;
 use nalgebra::Vector3;
 
@@ -51,6 +53,9 @@ impl Outcome {
 pub struct PatientResult {
     pub index: usize,
     pub chest: ChestModel,
+    /// The depth asked for (the trajectory's `depth`, m).
+    pub requested_depth_m: f64,
+    /// The depth compressed at (m): the requested one, or the chest probe's reduced one.
     pub set_depth_m: f64,
     pub set_rate_per_min: f64,
     /// Depth of each stroke below the start position (m).
@@ -67,6 +72,8 @@ pub struct PatientResult {
     pub static_torque_nm: f64,
     /// The supervisor's trips: time (s) and reason.
     pub trips: Vec<(f64, String)>,
+    /// The chest probe's verdict (the trajectory's log line), if it ran.
+    pub probe: Option<String>,
     pub outcome: Outcome,
 }
 
@@ -83,6 +90,18 @@ impl PatientResult {
             .iter()
             .filter(|r| (**r - self.set_rate_per_min).abs() <= 1.0)
             .count()
+    }
+
+    /// Why the patient was not treated as asked: the first supervisor trip, else the chest
+    /// probe's line when it reduced or refused; empty otherwise.
+    pub fn why(&self) -> String {
+        if let Some((t, why)) = self.trips.first() {
+            return format!("{t:.3} s: {why}");
+        }
+        match (&self.probe, self.outcome) {
+            (Some(line), Outcome::Reduced | Outcome::Refused) => line.clone(),
+            _ => String::new(),
+        }
     }
 
     pub fn short_strokes(&self) -> usize {
@@ -116,18 +135,6 @@ fn median(mut values: Vec<f64>) -> f64 {
     }
 }
 
-/// The largest screw torque holding the platform at `position` against gravity and an
-/// upward chest force `force` (N·m): τ = G − r J⁻ᵀ (0, 0, F) (the plant's equation at rest).
-pub fn static_torque(model: &RobotModel, position: &Vector3<f64>, force: f64) -> Option<f64> {
-    let angles = screw_angles_at(model, position).ok()?;
-    let d = forward_terms(model, &angles, &Vector3::zeros()).ok()?;
-    let tau = d.bias
-        - d.jacobian_inverse.transpose()
-            * Vector3::new(0.0, 0.0, force)
-            * model.torque_per_nut_force;
-    Some(tau.amax())
-}
-
 /// Runs patient `index` with chest `chest` (its contact height is the run's) on `base`.
 pub fn run_patient(
     base: &SimOptions,
@@ -147,18 +154,28 @@ pub fn run_patient(
         .iter()
         .map(|s| s.chest_force)
         .fold(0.0, f64::max);
-    let active = trace.statuses.iter().find(|(_, s)| s.phase == "ACTIVE");
-    let (set_depth_m, set_rate_per_min) = active
-        .map(|(_, s)| (s.set_depth_m, s.set_rate_per_min))
-        .or_else(|| {
-            trace
-                .last_status()
-                .map(|s| (s.set_depth_m, s.set_rate_per_min))
-        })
+    let settings = |s: &cpr_msgs::CprStatus| (s.set_depth_m, s.set_rate_per_min);
+    let active = || trace.statuses.iter().filter(|(_, s)| s.phase == "ACTIVE");
+    // The first status carries the settings as asked (the probe runs before ACTIVE).
+    let (requested_depth_m, set_rate_per_min) = trace
+        .statuses
+        .first()
+        .map(|(_, s)| settings(s))
+        .or_else(|| trace.last_status().map(settings))
         .unwrap_or((f64::NAN, f64::NAN));
+    // After the probe: the last ACTIVE status carries the depth compressed at.
+    let set_depth_m = active()
+        .last()
+        .map_or(requested_depth_m, |(_, s)| s.set_depth_m);
+    let probe = trace
+        .logs
+        .iter()
+        .find(|l| l.text.contains("chest probe: ") && !l.text.contains("pressing"))
+        .map(|l| l.text.clone());
     let mut result = PatientResult {
         index,
         chest,
+        requested_depth_m,
         set_depth_m,
         set_rate_per_min,
         depths: Vec::new(),
@@ -168,6 +185,7 @@ pub fn run_patient(
         nut_m_per_rad: model.nut_travel_per_radian,
         static_torque_nm: f64::NAN,
         trips: trace.trips.clone(),
+        probe,
         outcome: Outcome::Refused,
     };
     let Some((t_start, start_z)) = compressions_start(&trace) else {
@@ -180,9 +198,12 @@ pub fn run_patient(
         .map(|s| s.position)
         .unwrap_or_else(|| Vector3::new(0.0, 0.0, start_z));
     let bottom = Vector3::new(start.x, start.y, start_z - set_depth_m);
-    result.static_torque_nm =
-        static_torque(&model, &bottom, chest.elastic_force(chest.depth(bottom.z)))
-            .unwrap_or(f64::NAN);
+    result.static_torque_nm = static_torque(
+        &model,
+        &bottom,
+        &Vector3::new(0.0, 0.0, chest.elastic_force(chest.depth(bottom.z))),
+    )
+    .map_or(f64::NAN, |tau| tau.amax());
     let samples: Vec<_> = trace
         .samples
         .iter()
@@ -207,7 +228,9 @@ pub fn run_patient(
     }
     result.outcome = if result.depths.is_empty() {
         Outcome::Refused
-    } else if result.short_strokes() as f64 > REDUCED_FRACTION * result.depths.len() as f64 {
+    } else if result.set_depth_m < result.requested_depth_m
+        || result.short_strokes() as f64 > REDUCED_FRACTION * result.depths.len() as f64
+    {
         Outcome::Reduced
     } else {
         Outcome::Treated
@@ -252,7 +275,7 @@ pub fn csv(results: &[PatientResult]) -> String {
     let mut out = String::from(
         "patient,beta_n_per_m,gamma_n_per_m2,damping_growth_per_m,softening_loss,mattress_n_per_m,\
          strokes,depth_mean_m,depth_sd_m,depth_min_m,depth_max_m,depth_within_1mm,\
-         rate_mean_per_min,rate_within_1,peak_force_n,tracking_rms_rad,static_torque_nm,outcome,trip\n",
+         rate_mean_per_min,rate_within_1,peak_force_n,tracking_rms_rad,static_torque_nm,set_depth_m,outcome,why\n",
     );
     for r in results {
         let (dm, ds) = mean_sd(&r.depths);
@@ -261,7 +284,7 @@ pub fn csv(results: &[PatientResult]) -> String {
         let max = r.depths.iter().copied().fold(f64::NAN, f64::max);
         let c = &r.chest;
         out.push_str(&format!(
-            "{},{:.1},{:.0},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{},{:.3},{},{:.1},{:.3e},{:.4},{},\"{}\"\n",
+            "{},{:.1},{:.0},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{},{:.3},{},{:.1},{:.3e},{:.4},{:.4},{},\"{}\"\n",
             r.index,
             c.linear_n_per_m,
             c.quadratic_n_per_m2,
@@ -279,10 +302,9 @@ pub fn csv(results: &[PatientResult]) -> String {
             r.peak_force_n,
             r.tracking_rms_rad,
             r.static_torque_nm,
+            r.set_depth_m,
             r.outcome.label(),
-            r.trips
-                .first()
-                .map_or(String::new(), |(t, why)| format!("{t:.3} s: {why}").replace('"', "'")),
+            r.why().replace('"', "'"),
         ));
     }
     out

@@ -22,7 +22,8 @@ fn run_population(patients: usize, seconds: f64, seed: u64) -> Vec<PatientResult
 
 #[test]
 fn twenty_patients_are_compressed_53mm_at_102_per_minute_or_reported() {
-    // 20 patients × 12 s: ≈ 15 strokes each, about 25 s in the dev profile.
+    // 20 patients × 12 s: ≈ 13 strokes each after the auto start and the chest probe, about
+    // 25 s in the dev profile.
     let results = run_population(20, 12.0, 0);
     let s = summary(&results);
     println!("{s}");
@@ -32,48 +33,69 @@ fn twenty_patients_are_compressed_53mm_at_102_per_minute_or_reported() {
         .map(|k| s[k].as_u64().unwrap())
         .sum::<u64>();
     assert_eq!(counted, 20, "every patient has one outcome");
+    assert_eq!(s["tripped"], 0, "the probe finds them before a stroke does");
     for r in &results {
-        let set = r.set_depth_m;
-        assert_eq!((set, r.set_rate_per_min), (0.053, 102.0), "the sim preset");
+        assert_eq!(
+            (r.requested_depth_m, r.set_rate_per_min),
+            (0.053, 102.0),
+            "the sim preset"
+        );
+        // No supervisor trip in any stroke: a patient beyond the limits is found by the probe.
+        assert!(r.trips.is_empty(), "patient {}: {:?}", r.index, r.trips);
+        let probe = r.probe.as_deref().unwrap_or("");
         // What the chest needs at the set depth, elastic force alone.
-        let need = r.chest.elastic_force(set);
+        let need = r.chest.elastic_force(r.requested_depth_m);
         match r.outcome {
-            Outcome::Refused => assert!(
-                r.trips
-                    .iter()
-                    .any(|(_, why)| why.contains("force estimate")),
-                "patient {} refused without a force trip: {:?}",
-                r.index,
-                r.trips
-            ),
-            _ => {
+            Outcome::Refused => {
                 assert!(
-                    r.depths.len() >= 15,
+                    probe.contains("would need about") && probe.contains("compressions refused"),
+                    "patient {} refused without the probe saying why: {probe:?}",
+                    r.index
+                );
+                assert!(r.depths.is_empty());
+            }
+            outcome => {
+                assert!(
+                    r.depths.len() >= 12,
                     "patient {}: {} strokes",
                     r.index,
                     r.depths.len()
                 );
-                assert!(r.trips.is_empty(), "patient {}: {:?}", r.index, r.trips);
+                if outcome == Outcome::Reduced {
+                    assert!(
+                        probe.contains(&format!(
+                            "reducing the depth to {:.1} mm",
+                            r.set_depth_m * 1e3
+                        )),
+                        "patient {}: {probe:?}",
+                        r.index
+                    );
+                    assert!((0.050..0.053).contains(&r.set_depth_m));
+                } else {
+                    assert_eq!(r.set_depth_m, 0.053);
+                }
+                // Every stroke at the depth compressed at, at the set rate.
+                let within = r.depths_within_1mm() as f64 / r.depths.len() as f64;
+                let rate = r.rates_within_1() as f64 / r.rates.len() as f64;
+                assert!(within >= 0.99, "patient {}: {within} within 1 mm", r.index);
+                assert!(
+                    rate >= 0.99,
+                    "patient {}: rate {rate} within 1 /min",
+                    r.index
+                );
+                assert!(r.peak_force_n <= MAX_FORCE, "patient {}", r.index);
             }
         }
-        if need < 0.9 * MAX_FORCE {
-            // Soft to stiff, within the supervisor's force limit: treated, every stroke.
+        if need < 0.8 * MAX_FORCE {
+            // Soft to stiff, well within the force limit with the probe's margin: treated.
             assert_eq!(
                 r.outcome,
                 Outcome::Treated,
                 "patient {} needs {need:.0} N",
                 r.index
             );
-            let within = r.depths_within_1mm() as f64 / r.depths.len() as f64;
-            let rate = r.rates_within_1() as f64 / r.rates.len() as f64;
-            assert!(within >= 0.99, "patient {}: {within} within 1 mm", r.index);
-            assert!(
-                rate >= 0.99,
-                "patient {}: rate {rate} within 1 /min",
-                r.index
-            );
         }
-        if need > MAX_FORCE * 1.05 {
+        if need > MAX_FORCE {
             assert_ne!(
                 r.outcome,
                 Outcome::Treated,
@@ -87,36 +109,39 @@ fn twenty_patients_are_compressed_53mm_at_102_per_minute_or_reported() {
 }
 
 #[test]
-fn a_chest_beyond_the_torque_limit_is_reduced_never_treated() {
+fn a_chest_beyond_the_torque_limit_is_refused_by_the_probe_before_the_first_stroke() {
     // β = 200 N/cm, γ = 40 N/cm²: 2183 N at 53 mm, ≈ 0.67 N·m a screw statically, beyond
-    // the 0.5 N·m limit. With the supervisor's force limit raised out of the way the
-    // controller saturates and the strokes fall short.
+    // the 0.5 N·m limit. With the force limits (supervisor's and probe's) raised out of the
+    // way, only the screws' torque limit can refuse it.
     let mut base = SimOptions::new("cpr", 8.0).unwrap();
     base.params = (
         format!(
-            "{}\n/cpr/cpr_supervisor:\n  ros__parameters:\n    max_force: 5000.0\n",
+            "{}\n/cpr/cpr_supervisor:\n  ros__parameters:\n    max_force: 5000.0\n\
+             /cpr/cpr_trajectory:\n  ros__parameters:\n    max_force: 5000.0\n",
             cpr_sim::options::SIM_PARAMS
         ),
         "test parameters".into(),
     );
     let chest = dct0040_sim::ChestModel::tsitlik(0.0).with_elastic(200e2, 40e4);
+    assert!(
+        1.2 * chest.elastic_force(0.06) < 5000.0,
+        "the force limit cannot bind"
+    );
     let r = run_patient(&base, 0, chest).unwrap();
     eprintln!(
-        "static torque {:.3} N·m, {} strokes, depths {:?} mm, trips {:?}",
-        r.static_torque_nm,
+        "{:?}, {} strokes, trips {:?}",
+        r.probe,
         r.depths.len(),
-        r.depths
-            .iter()
-            .map(|d| (d * 1e4).round() / 10.0)
-            .collect::<Vec<_>>(),
         r.trips
     );
-    assert!(r.static_torque_nm > 0.5, "{} N·m", r.static_torque_nm);
-    match r.outcome {
-        Outcome::Reduced => assert!(r.short_strokes() > 0),
-        Outcome::Refused => assert!(!r.trips.is_empty(), "refused silently"),
-        Outcome::Treated => panic!("a patient beyond the torque limit counted as treated"),
-    }
+    assert_eq!(r.outcome, Outcome::Refused);
+    assert!(r.trips.is_empty(), "{:?}", r.trips);
+    assert!(r.depths.is_empty());
+    let probe = r.probe.unwrap();
+    assert!(
+        probe.contains("0.5 N·m per screw") && probe.contains("compressions refused"),
+        "{probe}"
+    );
 }
 
 #[test]

@@ -108,7 +108,7 @@ impl Default for BridgeConfig {
             rate_hz: 1000.0,
             counts_per_revolution: 16_384,
             command_timeout_cycles: 3,
-            torque_limit: 0.5,
+            torque_limit: crate::robot::PROTOTYPE_TORQUE_LIMIT,
             auto_enable: true,
             drive_watchdog_us: 5_000,
             reconnect_min: Duration::from_millis(100),

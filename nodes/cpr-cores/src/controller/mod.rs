@@ -38,7 +38,7 @@ cpr_params::parameters! {
         /// K_D of eq 31 (1/s), the paper's 50
         kd: f64 = 50.0 => [range(0.0, 1e5)];
         /// per-axis torque saturation (N·m)
-        torque_limit: f64 = 0.5 => [range(1e-4, 100.0)];
+        torque_limit: f64 = crate::robot::PROTOTYPE_TORQUE_LIMIT => [range(1e-4, 100.0)];
         /// nominal control rate (Hz): the joint-state rate
         rate_hz: f64 = 1000.0 => [range(10.0, 20000.0), read_only];
         /// a joint state older than this many cycles (by its stamp) → zero torque and a fault

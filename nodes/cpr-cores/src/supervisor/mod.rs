@@ -27,7 +27,7 @@ cpr_params::parameters! {
         /// no /status for this long (s) trips the e-stop (trajectory gone)
         status_timeout: f64 = 1.0 => [range(0.005, 60.0)];
         /// force estimate on the platform above this (N) for force_hold trips
-        max_force: f64 = 1000.0 => [range(1.0, 5000.0)];
+        max_force: f64 = crate::robot::DEFAULT_MAX_FORCE => [range(1.0, 5000.0)];
         /// low-pass of the force estimate (rad/s)
         force_filter_bandwidth: f64 = 150.0 => [range(1.0, 5000.0)];
         /// how long the force must stay above max_force (s)

@@ -84,7 +84,7 @@ impl Default for Limits {
     fn default() -> Self {
         Limits {
             freshness: [0.2, 0.2, 0.2, 1.0],
-            max_force: 1000.0,
+            max_force: crate::robot::DEFAULT_MAX_FORCE,
             force_hold: 0.02,
             max_depth: 0.060,
             depth_margin: 0.005,

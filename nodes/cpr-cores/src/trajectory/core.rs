@@ -14,8 +14,9 @@
 use super::compression::{
     CompressionSettings, DEPTH_RANGE_M, RATE_RANGE_PER_MIN, VENTILATION_PAUSE_RANGE_S,
 };
-use super::driver::{Config, Driver, EventLevel, Status};
+use super::driver::{ChestProbeConfig, Config, Driver, EventLevel, Status};
 use super::phase::Request;
+use super::probe::ProbeLimits;
 use super::profile::MotionSample;
 use crate::vocabulary::{Mode, Phase, MODE_NAMES};
 use cpr_model::feasibility::check_position;
@@ -40,6 +41,16 @@ cpr_params::parameters! {
         approach_speed: f64 = 0.01 => [range(0.001, 0.05)];
         /// contact when controller_state.external_force.z exceeds this for 20 ms (N)
         contact_force: f64 = 10.0 => [range(0.5, 200.0)];
+        /// the chest probe before the first stroke presses this far below the start position (m; below the 20 mm at which analyses count a stroke); 0: no probe, the set depth is not checked against the chest
+        chest_probe_depth: f64 = 0.018 => [range(0.0, 0.019)];
+        /// mean speed of the chest probe's press, each way (m/s)
+        chest_probe_speed: f64 = 0.03 => [range(0.005, 0.1)];
+        /// the largest contact force a stroke may need (N): keep it the supervisor's max_force
+        max_force: f64 = crate::robot::DEFAULT_MAX_FORCE => [range(1.0, 5000.0)];
+        /// the largest screw torque a stroke may need (N·m): keep it the controller's torque_limit
+        torque_limit: f64 = crate::robot::PROTOTYPE_TORQUE_LIMIT => [range(1e-4, 100.0)];
+        /// a stroke needs this many times the peak force the probe predicts for it (what the fit leaves out: inertia, a chest stiffer deeper than the press)
+        probe_force_margin: f64 = 1.1 => [range(1.0, 3.0)];
         /// no fault-free controller_state for this long (s) while compressing → STOPPED, holding, until reset
         loop_timeout: f64 = 0.5 => [range(0.01, 10.0), read_only];
         /// [x, y, z] (m) STOPPED retracts to; empty: the home position
@@ -118,6 +129,18 @@ fn settings_of(params: &TrajectoryParams, mode: Mode) -> CompressionSettings {
     s
 }
 
+fn chest_probe_of(params: &TrajectoryParams) -> Option<ChestProbeConfig> {
+    (params.chest_probe_depth > 0.0).then_some(ChestProbeConfig {
+        depth: params.chest_probe_depth,
+        speed: params.chest_probe_speed,
+        limits: ProbeLimits {
+            max_force: params.max_force,
+            torque_limit: params.torque_limit,
+            force_margin: params.probe_force_margin,
+        },
+    })
+}
+
 impl TrajectoryCore {
     /// Checks the parameters (mode, park position, guideline ranges); Err names the bad one.
     pub fn new(model: RobotModel, params: TrajectoryParams) -> Result<Self, String> {
@@ -152,6 +175,7 @@ impl TrajectoryCore {
             contact_force: params.contact_force,
             park_position,
             min_conditioning_index: params.min_conditioning_index,
+            chest_probe: chest_probe_of(&params),
             ..Config::default()
         };
         let settings = settings_of(&params, mode);
@@ -268,9 +292,16 @@ impl TrajectoryCore {
         let result = match name {
             "mode" => self.driver.set_mode(t, &p.mode),
             "rate_per_min" | "depth" | "ventilation_pause" => {
+                // Only a change of `depth` changes the depth: the one compressed at may be
+                // the chest probe's reduced one.
+                let depth = if name == "depth" {
+                    p.depth
+                } else {
+                    self.driver.settings().depth
+                };
                 self.driver.set_settings(CompressionSettings {
                     rate_per_min: p.rate_per_min,
-                    depth: p.depth,
+                    depth,
                     ventilation_pause: p.ventilation_pause,
                     ..self.driver.settings()
                 })
@@ -278,6 +309,11 @@ impl TrajectoryCore {
             "approach_speed" | "contact_force" => {
                 self.driver.set_approach(p.approach_speed, p.contact_force);
                 Ok("set".into())
+            }
+            "chest_probe_depth" | "chest_probe_speed" | "max_force" | "torque_limit"
+            | "probe_force_margin" => {
+                self.driver.set_chest_probe(chest_probe_of(&p));
+                Ok("set (the chest probe of the next start)".into())
             }
             "min_conditioning_index" => {
                 self.driver

@@ -11,6 +11,7 @@ use super::jog::{in_cylinder, plan_to_target, Jog, TargetPath, TargetPlan};
 use super::measure::{ContactDetector, Descent, StrokeMeter};
 use super::paper::{PaperTrajectory, PERIOD};
 use super::phase::{Phase, PhaseMachine, Request};
+use super::probe::{judge, ChestProbe, ProbeLimits, ProbeVerdict};
 use super::profile::{MotionSample, Move, MoveLimits};
 use cpr_model::feasibility::{check_compression, check_path, check_position};
 use cpr_model::workspace::{usable_cylinder_closed_form, UsableCylinder};
@@ -41,6 +42,19 @@ pub struct Config {
     pub teleop_limits: MoveLimits,
     /// A jog stops when its last cmd_vel is older than this (s).
     pub jog_timeout: f64,
+    /// The chest probe before the first stroke ([`super::probe`]); `None`: none, the set
+    /// depth is not checked against the chest.
+    pub chest_probe: Option<ChestProbeConfig>,
+}
+
+/// How the chest probe presses and what it judges against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChestProbeConfig {
+    /// How far below the start position it presses (m).
+    pub depth: f64,
+    /// Mean speed of the press, each way (m/s).
+    pub speed: f64,
+    pub limits: ProbeLimits,
 }
 
 impl Default for Config {
@@ -56,6 +70,7 @@ impl Default for Config {
             move_limits: MoveLimits::default(),
             teleop_limits: MoveLimits::default(),
             jog_timeout: 0.2,
+            chest_probe: None,
         }
     }
 }
@@ -75,6 +90,8 @@ enum Motion {
         last_command: f64,
     },
     Descent(Descent),
+    /// The chest probe before the first stroke.
+    Probe(ChestProbe),
     Cpr(CompressionPlan),
     Paper(PaperTrajectory),
 }
@@ -147,6 +164,9 @@ pub struct Driver {
     retract_pending: bool,
     /// A teleop target that waits for the jog in progress to come to rest.
     pending_target: Option<Vector3<f64>>,
+    /// The last chest probe of this session (its start position and fit): deeper settings
+    /// are judged against it.
+    probed: Option<ChestProbe>,
     events: Vec<(EventLevel, String)>,
 }
 
@@ -196,6 +216,7 @@ impl Driver {
             auto,
             retract_pending: false,
             pending_target: None,
+            probed: None,
             events: Vec::new(),
         }
     }
@@ -271,6 +292,9 @@ impl Driver {
     /// The external force estimate on the platform (N, +z up) from controller_state.
     pub fn force(&mut self, t: f64, force_z: f64) {
         self.in_contact = self.contact.update(t, force_z);
+        if let (Motion::Probe(probe), Some(p)) = (&mut self.motion, self.measured) {
+            probe.measure(t, p.z, force_z);
+        }
     }
 
     /// The e-stop input: true stops at once (holding the current setpoint) and latches.
@@ -408,6 +432,17 @@ impl Driver {
                     })
                     .map_err(|e| e.to_string())?;
                 let p = start.unwrap_or_default();
+                self.probed = None;
+                if let Some(probe) = self.config.chest_probe {
+                    self.motion = Motion::Probe(ChestProbe::new(p, probe.depth, probe.speed, t));
+                    return Ok(format!(
+                        "chest probe: pressing {:.1} mm to measure the chest, then {} at {} /min, {:.1} mm if the robot's limits allow",
+                        probe.depth * 1e3,
+                        self.settings.mode,
+                        self.settings.rate_per_min,
+                        self.settings.depth * 1e3
+                    ));
+                }
                 self.motion = Motion::Cpr(CompressionPlan::new(p, self.settings, t));
                 self.meter = Some(StrokeMeter::new(p.z));
                 Ok(format!(
@@ -453,6 +488,41 @@ impl Driver {
                 ))
             }
         }
+    }
+
+    /// The end of the chest probe: compress at the set depth, at a reduced one, or refuse.
+    fn finish_probe(&mut self, t: f64) {
+        let (Motion::Probe(probe), Some(config)) = (&self.motion, self.config.chest_probe) else {
+            return;
+        };
+        let probe = *probe;
+        let verdict = judge(
+            &self.model,
+            &probe.start(),
+            probe.fit(),
+            self.settings.depth,
+            &config.limits,
+        );
+        let line = verdict.describe(self.settings.depth, &config.limits);
+        match verdict {
+            ProbeVerdict::Full { .. } => self.event(EventLevel::Info, line),
+            ProbeVerdict::Reduced { depth, .. } => {
+                self.event(EventLevel::Warn, line);
+                self.settings.depth = depth;
+            }
+            ProbeVerdict::Refused { .. } | ProbeVerdict::NoMeasurement => {
+                self.motion = Motion::Hold(probe.start());
+                self.fault(t, line);
+                return;
+            }
+        }
+        self.probed = Some(probe);
+        let mut plan = CompressionPlan::new(probe.start(), self.settings, t);
+        if self.machine.phase() == Phase::Paused {
+            plan.request_hold();
+        }
+        self.motion = Motion::Cpr(plan);
+        self.meter = Some(StrokeMeter::new(probe.start().z));
     }
 
     fn pause(&mut self, t: f64) -> Result<String, String> {
@@ -596,6 +666,24 @@ impl Driver {
                 .map_err(|e| e.to_string())?;
             }
         }
+        if let (Some(probe), Some(config)) = (&self.probed, self.config.chest_probe) {
+            if settings.depth > self.settings.depth {
+                let verdict = judge(
+                    &self.model,
+                    &probe.start(),
+                    probe.fit(),
+                    settings.depth,
+                    &config.limits,
+                );
+                if !matches!(verdict, ProbeVerdict::Full { .. }) {
+                    return Err(format!(
+                        "depth {:.1} mm refused: {}",
+                        settings.depth * 1e3,
+                        verdict.describe(settings.depth, &config.limits)
+                    ));
+                }
+            }
+        }
         self.settings = CompressionSettings {
             mode: self.settings.mode,
             ..settings
@@ -605,6 +693,11 @@ impl Driver {
             return Ok("from the next stroke".into());
         }
         Ok("set".into())
+    }
+
+    /// The chest probe of the next start (`None`: no probe).
+    pub fn set_chest_probe(&mut self, probe: Option<ChestProbeConfig>) {
+        self.config.chest_probe = probe;
     }
 
     pub fn set_min_conditioning_index(&mut self, v: f64) {
@@ -724,6 +817,7 @@ impl Driver {
                 Some(jog.step(dt))
             }
             Motion::Descent(d) => Some(d.sample(t)),
+            Motion::Probe(probe) => Some(probe.sample(t)),
             Motion::Cpr(plan) => {
                 let s = plan.sample(t);
                 self.last_cpr = Some(s);
@@ -746,6 +840,10 @@ impl Driver {
             if at_rest {
                 self.retract_now(t);
             }
+        }
+        if matches!(&self.motion, Motion::Probe(probe) if probe.is_done(t)) && !self.retract_pending
+        {
+            self.finish_probe(t);
         }
         if let Motion::Move(path) = &self.motion {
             if path.is_done(t) {
@@ -867,6 +965,9 @@ impl Driver {
             (Phase::Active, Some(s), Motion::Cpr(_)) if s.kind == SegmentKind::Ventilation => {
                 Phase::Paused
             }
+            // The chest probe is the end of finding the chest, not a compression: readers of
+            // the status (the report, the analyses) see compressions begin after it.
+            (Phase::Active | Phase::Paused, _, Motion::Probe(_)) => Phase::Adjust,
             (p, _, _) => p,
         };
         let running_cpr = matches!(self.motion, Motion::Cpr(_));

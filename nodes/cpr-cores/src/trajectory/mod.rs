@@ -9,6 +9,7 @@
 //! | [`compression`] | compression modes (continuous, 30:2, 15:2), the stroke plan, ventilation pauses |
 //! | [`paper`] | eq 33 with a smooth approach, and smooth pause/stop by time scaling |
 //! | [`phase`] | the IDLE → ADJUST → ACTIVE ↔ PAUSED → STOPPED state machine |
+//! | [`probe`] | the chest probe before the first stroke: set depth, reduced depth, or refusal |
 //! | [`measure`] | measured rate/depth from platform positions, contact detection, descent |
 //! | [`jog`] | teleoperation: jerk-bounded velocity following, paths to targets inside the usable cylinder |
 //! | [`driver`] | the session: modes, phases, services, teleop, auto start |
@@ -27,6 +28,7 @@ pub mod jog;
 pub mod measure;
 pub mod paper;
 pub mod phase;
+pub mod probe;
 pub mod profile;
 
 pub use self::core::{Setpoint, TrajectoryCore, TrajectoryParams, TrajectoryStep};
@@ -37,7 +39,8 @@ pub use compression::{
 pub use cpr_model::feasibility::{
     check_path, check_stroke, max_stroke_depth, Infeasibility, StrokeRefusal,
 };
-pub use driver::{Config, Driver, EventLevel, Status};
+pub use driver::{ChestProbeConfig, Config, Driver, EventLevel, Status};
 pub use paper::{paper_trajectory, PaperTrajectory};
 pub use phase::{PhaseMachine, Refusal, Request};
+pub use probe::{ProbeLimits, ProbeVerdict};
 pub use profile::{MotionSample, Move};

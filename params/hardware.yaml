@@ -60,8 +60,9 @@
     rate_per_min: 102.0
     depth: 0.053
     ventilation_pause: 3.0
-    # The chest probe before the first stroke (18 mm at 30 mm/s, below the 20 mm at which analyses count a stroke) judges the set depth against
-    # these limits: keep them the supervisor's max_force and the controller's torque_limit.
+    # The chest probe before the first stroke (18 mm at 30 mm/s) judges the set depth
+    # against these limits: keep them the supervisor's max_force and the controller's
+    # torque_limit.
     chest_probe_depth: 0.018
     max_force: 1000.0
     torque_limit: 0.5

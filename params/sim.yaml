@@ -46,14 +46,6 @@
   ros__parameters:
     min_conditioning_index: 0.05
 
-/cpr/cpr_trajectory:
-  ros__parameters:
-    # The chest probe before the first stroke (18 mm at 30 mm/s, below the 20 mm at which analyses count a stroke) judges the set depth against
-    # these limits: keep them the supervisor's max_force and the controller's torque_limit.
-    chest_probe_depth: 0.018
-    max_force: 1000.0
-    torque_limit: 0.5
-
 /cpr/cpr_supervisor:
   ros__parameters:
     # Freshness: 0.2 s on hardware; 0.5 s here, for a loaded 2-core simulator host (gaps of
@@ -64,6 +56,7 @@
     platform_position_timeout: 0.5  # IK gone
     status_timeout: 2.0             # trajectory gone (status comes at 10 Hz)
     max_force: 1000.0               # N, force estimate from the motor torques (Jᵀ)
+                                    # (cpr_trajectory's chest probe has its own max_force, 1000 N by default: keep them equal)
     force_hold: 0.05                # hardware 0.02; spikes of late cycles on a loaded host
     max_depth: 0.060                # guideline maximum below the start position (m)
     depth_margin: 0.005

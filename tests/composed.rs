@@ -12,36 +12,15 @@
 //! virtual machine breaks (safe state within 200 ms, 15 / 20 mm, at rest for 1 s).
 
 use cpr_integration_tests::compressions::{check, start_height, strokes};
-use cpr_integration_tests::{python_peer, ChildGuard, SafeStateBound, Stack};
+use cpr_integration_tests::{python_peer, ChildGuard, ControllerForm, SafeStateBound, Stack};
 use serde_json::Value;
 use std::time::{Duration, Instant};
-
-/// The contact gains `cpr-launch sim --mode cpr` gives the controller.
-const CONTACT_GAINS: &[&str] = &["-p", "kp:=10000.0", "-p", "kd:=200.0"];
-/// The simulated chest (as in launch-scripts/sim.yaml).
-const CHEST: &[&str] = &["--chest-height", "-0.128"];
 
 /// The composed stack compressing: auto start finds the chest (from the composed
 /// controller's contact-force estimate), locks, starts; returns once two compressions are
 /// done.
 fn compressing(label: &str) -> Stack {
-    let mut stack = Stack::start_composed(label, CHEST, &[("controller", CONTACT_GAINS)]);
-    stack.start_node(
-        "trajectory",
-        "cpr-trajectory",
-        &["-p", "mode:=continuous", "-p", "auto_start:=true"],
-    );
-    stack.wait_for_phase("ACTIVE", 2, Duration::from_secs(40));
-    stack
-}
-
-fn torque_free(ms: u64, mm: f64) -> SafeStateBound {
-    SafeStateBound {
-        within: Duration::from_millis(ms),
-        max_move_m: mm * 1e-3,
-        hold: Duration::from_secs(1),
-        torque_free: true,
-    }
+    Stack::compressing(label, ControllerForm::Composed)
 }
 
 fn stamp(v: &Value) -> f64 {
@@ -126,7 +105,7 @@ fn composed_controller_compresses_to_depth_and_an_estop_zeroes_the_torque() {
         "e-stop (composed, Cyclone DDS latched QoS)",
         t,
         at,
-        torque_free(200, 15.0),
+        SafeStateBound::torque_free(200, 15.0),
         true,
     );
     // The controller latched it: its state says so, its commands are zero, and its ~/reset
@@ -168,7 +147,7 @@ fn kill_composed_bridge_during_compressions() {
         "kill-9 composed bridge",
         t,
         at,
-        torque_free(200, 20.0),
+        SafeStateBound::torque_free(200, 20.0),
         true,
     );
 }

@@ -33,35 +33,11 @@
 //! machine breaks (each row prints its time; the deterministic times are asserted in lock
 //! step, nodes/cpr-sim/tests/faults.rs).
 
-use cpr_integration_tests::{python_peer, ChildGuard, SafeStateBound, Stack};
+use cpr_integration_tests::{python_peer, ChildGuard, ControllerForm, SafeStateBound, Stack};
 use std::time::{Duration, Instant};
 
-/// The contact gains `cpr-launch sim --mode cpr` gives the controller.
-const CONTACT_GAINS: &[&str] = &["-p", "kp:=10000.0", "-p", "kd:=200.0"];
-/// The simulated chest (as in launch-scripts/sim.yaml).
-const CHEST: &[&str] = &["--chest-height", "-0.128"];
-
-/// The stack compressing: auto start finds the chest, locks, starts; returns once two
-/// compressions are done.
 fn compressing(label: &str) -> Stack {
-    let mut stack = Stack::start(label, CHEST, &[("controller", CONTACT_GAINS)]);
-    stack.start_node(
-        "trajectory",
-        "cpr-trajectory",
-        &["-p", "mode:=continuous", "-p", "auto_start:=true"],
-    );
-    stack.wait_for_phase("ACTIVE", 2, Duration::from_secs(40));
-    stack
-}
-
-/// Zero torque within `ms`, ending within `mm` of the position at the fault, for 1 s.
-fn torque_free(ms: u64, mm: f64) -> SafeStateBound {
-    SafeStateBound {
-        within: Duration::from_millis(ms),
-        max_move_m: mm * 1e-3,
-        hold: Duration::from_secs(1),
-        torque_free: true,
-    }
+    Stack::compressing(label, ControllerForm::Separate)
 }
 
 /// SIGKILL of the node started under `label`; returns the time and the position then.
@@ -81,7 +57,13 @@ fn kill_controller_during_compressions() {
     let mut stack = compressing("k-ctl");
     let (t, at) = kill(&mut stack, "controller");
     // The bridge: stale commands (10 cycles) → zero torque; the drive watchdog behind it.
-    stack.await_safe_state("kill-9 controller", t, at, torque_free(200, 20.0), true);
+    stack.await_safe_state(
+        "kill-9 controller",
+        t,
+        at,
+        SafeStateBound::torque_free(200, 20.0),
+        true,
+    );
 }
 
 #[test]
@@ -89,7 +71,13 @@ fn kill_bridge_during_compressions() {
     let mut stack = compressing("k-brg");
     let (t, at) = kill(&mut stack, "bridge");
     // The drive watchdog (20 ms in sim.yaml) zeroes the torque.
-    stack.await_safe_state("kill-9 bridge", t, at, torque_free(200, 20.0), true);
+    stack.await_safe_state(
+        "kill-9 bridge",
+        t,
+        at,
+        SafeStateBound::torque_free(200, 20.0),
+        true,
+    );
 }
 
 #[test]
@@ -102,7 +90,7 @@ fn kill_trajectory_during_compressions() {
         at,
         SafeStateBound {
             torque_free: false,
-            ..torque_free(3000, 40.0)
+            ..SafeStateBound::torque_free(3000, 40.0)
         },
         true,
     );
@@ -133,7 +121,7 @@ fn estop_from_cyclone_dds(qos: &str, readers: usize) {
     let t = Instant::now();
     let at = stack.plant().position;
     let row = format!("e-stop (Cyclone DDS, {qos} QoS)");
-    stack.await_safe_state(&row, t, at, torque_free(200, 15.0), true);
+    stack.await_safe_state(&row, t, at, SafeStateBound::torque_free(200, 15.0), true);
     let at_rest = stack.plant();
     // Latched: the trajectory STOPPED with the e-stop reported, nothing moves.
     stays_stopped(&mut stack, &row, at, 15e-3);

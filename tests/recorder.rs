@@ -346,13 +346,38 @@ fn records_the_running_stack_into_a_readable_bag() {
         "{lost} of {sent} joint states lost"
     );
 
-    // The IK publishes one platform position per joint state it receives: the recorder,
-    // another subscriber of the same stream, got at least as many (less the few sent
-    // around the start and end of recording).
-    let ik = topics["/cpr/platform_position"].len();
+    // The IK publishes one platform position per joint state it receives, with that joint
+    // state's stamp: over the stamps the recorder's joint states span, the recorder (another
+    // subscriber of the same stream) got a joint state for every position, or counted it lost.
+    // (Outside that span the two readers matched their writers at different moments.)
+    let ns = |t: &cpr_msgs::builtin_interfaces::Time| {
+        i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+    };
+    let js_stamps: Vec<i64> = js
+        .iter()
+        .map(|m| {
+            ns(&cpr_msgs::cdr::from_payload::<JointState>(&m.data)
+                .unwrap()
+                .header
+                .stamp)
+        })
+        .collect();
+    let (first, last) = (
+        js_stamps.iter().min().unwrap(),
+        js_stamps.iter().max().unwrap(),
+    );
+    let ik = topics["/cpr/platform_position"]
+        .iter()
+        .map(|m| {
+            let p: cpr_msgs::geometry_msgs::PointStamped =
+                cpr_msgs::cdr::from_payload(&m.data).expect("PointStamped decodes");
+            ns(&p.header.stamp)
+        })
+        .filter(|t| (first..=last).contains(&t))
+        .count() as u64;
     assert!(
-        js.len() + 20 >= ik,
-        "recorder got {} joint states, the IK {ik}",
+        js.len() as u64 + lost >= ik,
+        "recorder got {} joint states (lost {lost}), the IK {ik} over the same stamps",
         js.len()
     );
 

@@ -7,7 +7,7 @@
 //! later records /tf, /tf_static and /robot_description in a bag that the Python
 //! `mcap-ros2-support` decoder reads (tests/support/mcap_interop.py).
 
-use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
+use cpr_integration_tests::{binary, repo_root, ChildGuard, ControllerForm, Stack};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::Value;
 use std::collections::{BTreeMap, HashMap};
@@ -93,22 +93,19 @@ fn python(script: &str, args: &[&std::path::Path]) -> Value {
 
 #[test]
 fn viewers_and_recorders_that_join_late_see_the_robot_where_fk_puts_it() {
-    let mut stack = Stack::start("robot-state", &[], &[]);
-    // Compressions, so the platform moves (~0.1 m/s) and a stamp off by one joint state
-    // would put it 1e-4 m away.
-    stack.start_node(
-        "trajectory",
-        "cpr-trajectory",
-        &["-p", "mode:=continuous", "-p", "auto_start:=true"],
-    );
+    // Compressions against the simulated chest, so the platform moves (~0.1 m/s) and a stamp
+    // off by one joint state would put it 1e-4 m away. (Without a chest the auto start
+    // descends at 10 mm/s and stops at the bottom of the workspace: a loaded machine's late
+    // start saw the platform at rest there.)
+    let mut stack = Stack::compressing("robot-state", ControllerForm::Separate);
     stack.start_node(
         "state-publisher",
         "cpr-state-publisher",
         &["-p", &format!("publish_frequency:={PUBLISH_FREQUENCY:?}")],
     );
-    // Everything below joins after the publisher sent /robot_description and /tf_static, and
-    // once compressions run (a fixed wait was too short for a loaded machine's start-up).
-    stack.wait_for_phase("ACTIVE", 1, Duration::from_secs(40));
+    // Everything below joins after the publisher sent /robot_description and /tf_static (the
+    // tests pass as well if it is slower: the two topics are latched either way).
+    std::thread::sleep(Duration::from_secs(2));
     let bag = stack.run_dir.join("bag");
     let mut recorder = stack.ns.command(binary("cpr-recorder"));
     recorder.args(["--ros-args", "-p", &format!("output:={}", bag.display())]);

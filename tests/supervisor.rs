@@ -5,7 +5,7 @@
 //! it is gone; /diagnostics_agg has a level per node. Every other trip (force, depth, lost
 //! node) is tested lock-step in nodes/cpr-sim/tests/supervisor.rs.
 
-use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack};
+use cpr_integration_tests::{binary, repo_root, ChildGuard, Stack, SIM_CHEST};
 use serde_json::Value;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -21,7 +21,7 @@ fn f(v: &Value) -> f64 {
 fn compressing_stack(label: &str, supervisor_args: &[&str]) -> Stack {
     let mut stack = Stack::start(
         label,
-        &["--chest-height", "-0.128"],
+        SIM_CHEST,
         &[("controller", &["-p", "kp:=10000.0", "-p", "kd:=200.0"])],
     );
     let params = repo_root().join("params/sim.yaml").display().to_string();

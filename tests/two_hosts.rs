@@ -6,7 +6,7 @@
 //! at least 1 s); the compressions do not resume on their own when the link comes back; the
 //! operator resumes them (reset, ADJUST, teleop back to the start, lock_start, start).
 
-use cpr_integration_tests::{SafeStateBound, Stack};
+use cpr_integration_tests::{SafeStateBound, Stack, SIM_CHEST};
 use std::time::{Duration, Instant};
 
 /// Highest and deepest platform z (m) seen by polling the plant for `d`.
@@ -32,7 +32,7 @@ fn trigger(stack: &Stack, service: &str) -> serde_json::Value {
 fn link_down_ends_in_the_safe_state_and_the_operator_resumes() {
     let mut stack = Stack::start_two_hosts(
         "2h",
-        &["--chest-height", "-0.128"],
+        SIM_CHEST,
         &[("controller", &["-p", "kp:=10000.0", "-p", "kd:=200.0"])],
     );
     stack.start_node(

@@ -226,6 +226,24 @@ impl Stack {
         Stack::start_on(label, sim_args, extra, true, false)
     }
 
+    /// The stack compressing as `cpr-launch sim --mode cpr` does: the simulated chest, the
+    /// contact gains, auto start (find the chest, lock, start); returns once two compressions
+    /// are done.
+    pub fn compressing(label: &str, form: ControllerForm) -> Stack {
+        let extra: &[(&str, &[&str])] = &[("controller", CONTACT_GAINS)];
+        let mut stack = match form {
+            ControllerForm::Separate => Stack::start(label, SIM_CHEST, extra),
+            ControllerForm::Composed => Stack::start_composed(label, SIM_CHEST, extra),
+        };
+        stack.start_node(
+            "trajectory",
+            "cpr-trajectory",
+            &["-p", "mode:=continuous", "-p", "auto_start:=true"],
+        );
+        stack.wait_for_phase("ACTIVE", 2, Duration::from_secs(40));
+        stack
+    }
+
     fn start_on(
         label: &str,
         sim_args: &[&str],
@@ -544,6 +562,32 @@ pub struct SafeStateBound {
     pub hold: Duration,
     /// Zero torque required (true), or an active hold at rest is also safe (false).
     pub torque_free: bool,
+}
+
+impl SafeStateBound {
+    /// Zero torque within `ms`, ending within `mm` of the position at the fault, for 1 s.
+    pub fn torque_free(ms: u64, mm: f64) -> Self {
+        SafeStateBound {
+            within: Duration::from_millis(ms),
+            max_move_m: mm * 1e-3,
+            hold: Duration::from_secs(1),
+            torque_free: true,
+        }
+    }
+}
+
+/// The contact gains `cpr-launch sim --mode cpr` gives the controller.
+pub const CONTACT_GAINS: &[&str] = &["-p", "kp:=10000.0", "-p", "kd:=200.0"];
+/// The simulated chest (as in launch-scripts/sim.yaml).
+pub const SIM_CHEST: &[&str] = &["--chest-height", "-0.128"];
+
+/// Where the controller runs in a [`Stack`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerForm {
+    /// Its own process, `cpr-controller`.
+    Separate,
+    /// In the bridge's serial thread (`-p controller:=composed`).
+    Composed,
 }
 
 impl Stack {

@@ -9,7 +9,7 @@ use cpr_cores::messages;
 use cpr_cores::robot::{robot_model, robot_parameter_declarations};
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::Float64MultiArray;
-use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
+use cpr_msgs::std_srvs::Trigger;
 use cpr_msgs::{ControllerState, JointSetpoint};
 use cpr_ros::qos_audit::guid_text;
 use cpr_ros::{
@@ -116,12 +116,9 @@ async fn run(
                 }
             }
             Some(Ok((id, _))) = reset_stream.next() => {
-                let (success, message) = match core.reset() {
-                    Ok(m) => (true, m.to_string()),
-                    Err(m) => (false, m.to_string()),
-                };
-                log.info(&format!("reset requested: {message}"));
-                let _ = reset.async_send_response(id, Wire(TriggerResponse { success, message })).await;
+                let response = messages::trigger_response(core.reset());
+                log.info(&format!("reset requested: {}", response.message));
+                let _ = reset.async_send_response(id, Wire(response)).await;
             }
             Some(change) = shell.changes.recv() => {
                 if shell.apply(&change) {

@@ -19,6 +19,7 @@ use cpr_msgs::diagnostics::{Level, Status};
 use cpr_msgs::geometry_msgs::{Point, PointStamped, Vector3 as MsgVector3};
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
+use cpr_msgs::std_srvs::TriggerResponse;
 use cpr_msgs::{ControllerState, CprStatus, JointSetpoint, TaskSetpoint};
 use nalgebra::Vector3;
 
@@ -369,6 +370,18 @@ pub fn aggregate(r: &SupervisorReport, stamp: Time) -> DiagnosticArray {
         },
         status,
     }
+}
+
+/// The std_srvs/Trigger answer of a request that succeeded with a message or was refused with
+/// a reason (`~/reset` of the controller in either form).
+pub fn trigger_response<M: std::fmt::Display, E: std::fmt::Display>(
+    result: Result<M, E>,
+) -> TriggerResponse {
+    let (success, message) = match result {
+        Ok(m) => (true, m.to_string()),
+        Err(e) => (false, e.to_string()),
+    };
+    TriggerResponse { success, message }
 }
 
 #[cfg(test)]

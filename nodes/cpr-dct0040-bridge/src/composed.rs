@@ -293,24 +293,7 @@ impl ComposedController {
             return None;
         }
         self.torque = Some(Vector3::zeros());
-        let cycle = ControlCycle {
-            torque: Vector3::zeros(),
-            output: ControlOutput {
-                torque: Vector3::zeros(),
-                position_error: Vector3::zeros(),
-                velocity_error: Vector3::zeros(),
-                feedforward: Vector3::zeros(),
-                feedback: Vector3::zeros(),
-                saturated: [false; 3],
-            },
-            fault: Some(Fault::EStop),
-            fault_onset: true,
-            measurement_age: 0.0,
-            load: Vector3::zeros(),
-            external_force: Vector3::zeros(),
-            feedforward_force: 0.0,
-            stamp: now,
-        };
+        let cycle = self.core.estop_cycle(now);
         Some(self.published(PublishedKind::Estop, cycle))
     }
 

@@ -14,7 +14,7 @@ use crate::shared::lock;
 use cpr_cores::controller::ControllerParams;
 use cpr_cores::messages;
 use cpr_msgs::std_msgs::Float64MultiArray;
-use cpr_msgs::std_srvs::{Trigger, TriggerResponse};
+use cpr_msgs::std_srvs::Trigger;
 use cpr_msgs::{ControllerState, JointSetpoint};
 use cpr_ros::{NodeShell, RateLimitedLog, StartupError, TopicRole, Wire};
 use futures::StreamExt;
@@ -116,12 +116,9 @@ pub async fn serve(
                     false
                 });
                 for (id, result) in answered {
-                    let (success, message) = match result {
-                        Ok(m) => (true, m.to_string()),
-                        Err(m) => (false, m.to_string()),
-                    };
-                    log.info(&format!("reset requested: {message}"));
-                    let _ = reset.async_send_response(id, Wire(TriggerResponse { success, message })).await;
+                    let response = messages::trigger_response(result);
+                    log.info(&format!("reset requested: {}", response.message));
+                    let _ = reset.async_send_response(id, Wire(response)).await;
                 }
             }
             Some(change) = shell.changes.recv() => {

@@ -58,6 +58,20 @@ pub struct ControlOutput {
     pub saturated: [bool; 3],
 }
 
+impl ControlOutput {
+    /// No torque, no errors: the output of a cycle that commands nothing.
+    pub fn zero() -> Self {
+        ControlOutput {
+            torque: Vector3::zeros(),
+            position_error: Vector3::zeros(),
+            velocity_error: Vector3::zeros(),
+            feedforward: Vector3::zeros(),
+            feedback: Vector3::zeros(),
+            saturated: [false; 3],
+        }
+    }
+}
+
 /// Computes one cycle of the computed-torque law; `torque_limit` is per axis (N·m, > 0).
 ///
 /// Errors (non-finite inputs, unreachable or singular measured state) leave the choice of a

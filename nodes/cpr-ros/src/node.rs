@@ -117,13 +117,7 @@ impl RosNode {
         argv: &[String],
         environment: DdsEnvironment,
     ) -> Result<RosNode, StartupError> {
-        let configured = configure_node(
-            argv,
-            spec.default_name,
-            spec.default_namespace,
-            spec.parameters,
-            spec.undeclared,
-        )?;
+        let configured = Self::configure(spec, argv)?;
         let mut builder =
             ros2_client::dds::rustdds::DomainParticipantBuilder::new(environment.domain_id);
         if environment.loopback_only() {
@@ -142,14 +136,22 @@ impl RosNode {
     /// parameters (from `argv`), parameter services, logger and /rosout, the same
     /// participant and environment.
     pub fn start_beside(&self, spec: NodeSpec, argv: &[String]) -> Result<RosNode, StartupError> {
-        let configured = configure_node(
+        let configured = Self::configure(spec, argv)?;
+        Self::on_context(self._context.clone(), configured, self.environment)
+    }
+
+    /// The node's name, namespace and parameters from its command line (`--ros-args`).
+    fn configure(
+        spec: NodeSpec,
+        argv: &[String],
+    ) -> Result<cpr_params::ConfiguredNode, StartupError> {
+        Ok(configure_node(
             argv,
             spec.default_name,
             spec.default_namespace,
             spec.parameters,
             spec.undeclared,
-        )?;
-        Self::on_context(self._context.clone(), configured, self.environment)
+        )?)
     }
 
     fn on_context(

@@ -155,7 +155,6 @@ pub fn run_patient(
         .map(|s| s.chest_force)
         .fold(0.0, f64::max);
     let settings = |s: &cpr_msgs::CprStatus| (s.set_depth_m, s.set_rate_per_min);
-    let active = || trace.statuses.iter().filter(|(_, s)| s.phase == "ACTIVE");
     // The first status carries the settings as asked (the probe runs before ACTIVE).
     let (requested_depth_m, set_rate_per_min) = trace
         .statuses
@@ -164,8 +163,10 @@ pub fn run_patient(
         .or_else(|| trace.last_status().map(settings))
         .unwrap_or((f64::NAN, f64::NAN));
     // After the probe: the last ACTIVE status carries the depth compressed at.
-    let set_depth_m = active()
-        .last()
+    let set_depth_m = trace
+        .statuses
+        .iter()
+        .rfind(|(_, s)| s.phase == "ACTIVE")
         .map_or(requested_depth_m, |(_, s)| s.set_depth_m);
     let probe = trace
         .logs

@@ -326,6 +326,16 @@ impl ControllerCore {
         Ok("e-stop latch cleared")
     }
 
+    /// The cycle of an e-stop acted on at `stamp` outside a measurement (the composed form
+    /// zeroes the torque the moment the e-stop arrives): zero torque, fault EStop at its onset.
+    pub fn estop_cycle(&self, stamp: f64) -> ControlCycle {
+        ControlCycle {
+            fault: Some(Fault::EStop),
+            fault_onset: true,
+            ..self.zero_cycle(stamp, 0.0, ControlOutput::zero())
+        }
+    }
+
     fn zero_cycle(&self, stamp: f64, age: f64, output: ControlOutput) -> ControlCycle {
         ControlCycle {
             torque: Vector3::zeros(),
@@ -372,14 +382,7 @@ impl ControllerCore {
         self.counters.cycles += 1;
         self.newest_stamp = Some(self.newest_stamp.map_or(m.stamp, |s| s.max(m.stamp)));
         let age = now - m.stamp;
-        let empty = ControlOutput {
-            torque: Vector3::zeros(),
-            position_error: Vector3::zeros(),
-            velocity_error: Vector3::zeros(),
-            feedforward: Vector3::zeros(),
-            feedback: Vector3::zeros(),
-            saturated: [false; 3],
-        };
+        let empty = ControlOutput::zero();
         let finite = [m.angle, m.rate, m.effort.unwrap_or_default()]
             .iter()
             .all(|v| v.iter().all(|c| c.is_finite()))
@@ -445,7 +448,7 @@ impl ControllerCore {
         );
         // The part of the load the chest model explains at the measured state (eq 23's τ_d).
         let known = if feedforward {
-            self.chest_load(&dynamics, z, vz)
+            self.chest_load(&dynamics, z, vz).0
         } else {
             Vector3::zeros()
         };
@@ -505,18 +508,20 @@ impl ControllerCore {
     }
 
     /// τ_d of the chest model's force at platform height `z`, speed `vz`, with the terms at
-    /// that state (zero while the model is not identified).
+    /// that state, and the force (N) (zero while the model is not identified).
     fn chest_load(
         &self,
         dynamics: &cpr_model::dynamics::JointSpaceDynamics,
         z: f64,
         vz: f64,
-    ) -> Vector3<f64> {
+    ) -> (Vector3<f64>, f64) {
         let force = self.chest.predict(z, vz);
         if force == 0.0 {
-            return Vector3::zeros();
+            return (Vector3::zeros(), 0.0);
         }
-        load_torque(&self.model, dynamics, &Vector3::new(0.0, 0.0, force)).unwrap_or_default()
+        let load =
+            load_torque(&self.model, dynamics, &Vector3::new(0.0, 0.0, force)).unwrap_or_default();
+        (load, force)
     }
 
     /// The chest model's load at the setpoint's state (FK of θ_d, ṗ_d = J⁻¹ k θ̇_d), and its
@@ -536,7 +541,7 @@ impl ControllerCore {
             desired.configuration.platform_position.z,
             desired.platform_velocity.z,
         );
-        (self.chest_load(&desired, z, vz), self.chest.predict(z, vz))
+        self.chest_load(&desired, z, vz)
     }
 
     /// Called every control period: when the newest joint state is older than the limit, the
@@ -548,14 +553,7 @@ impl ControllerCore {
         if age <= self.params.joint_state_timeout() {
             return None;
         }
-        let empty = ControlOutput {
-            torque: Vector3::zeros(),
-            position_error: Vector3::zeros(),
-            velocity_error: Vector3::zeros(),
-            feedforward: Vector3::zeros(),
-            feedback: Vector3::zeros(),
-            saturated: [false; 3],
-        };
+        let empty = ControlOutput::zero();
         let fault = if self.estop_latched {
             Fault::EStop
         } else {

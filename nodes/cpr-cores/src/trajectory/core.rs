@@ -351,7 +351,7 @@ impl TrajectoryCore {
                 stamp: t,
                 sample,
                 seq,
-                phase: self.driver.phase(),
+                phase: self.driver.reported_phase(),
             }
         });
         let mut events = std::mem::take(&mut self.events);

@@ -959,15 +959,23 @@ impl Driver {
         }
     }
 
-    /// The status at t.
+    /// The phase the setpoints report: the session's, but ADJUST during the chest probe (it
+    /// is the end of finding the chest, not a compression: the supervisor, the report and the
+    /// analyses see compressions begin after it, at rest on the start position).
+    pub fn reported_phase(&self) -> Phase {
+        match (self.machine.phase(), &self.motion) {
+            (Phase::Active | Phase::Paused, Motion::Probe(_)) => Phase::Adjust,
+            (p, _) => p,
+        }
+    }
+
+    /// The status at t. Its phase is [`Driver::reported_phase`], and PAUSED during a
+    /// ventilation pause.
     pub fn status(&self) -> Status {
-        let phase = match (self.machine.phase(), &self.last_cpr, &self.motion) {
+        let phase = match (self.reported_phase(), &self.last_cpr, &self.motion) {
             (Phase::Active, Some(s), Motion::Cpr(_)) if s.kind == SegmentKind::Ventilation => {
                 Phase::Paused
             }
-            // The chest probe is the end of finding the chest, not a compression: readers of
-            // the status (the report, the analyses) see compressions begin after it.
-            (Phase::Active | Phase::Paused, _, Motion::Probe(_)) => Phase::Adjust,
             (p, _, _) => p,
         };
         let running_cpr = matches!(self.motion, Motion::Cpr(_));

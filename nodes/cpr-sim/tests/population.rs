@@ -138,10 +138,15 @@ fn a_chest_beyond_the_torque_limit_is_refused_by_the_probe_before_the_first_stro
     assert!(r.trips.is_empty(), "{:?}", r.trips);
     assert!(r.depths.is_empty());
     let probe = r.probe.unwrap();
-    assert!(
-        probe.contains("0.5 N·m per screw") && probe.contains("compressions refused"),
-        "{probe}"
-    );
+    assert!(probe.contains("compressions refused"), "{probe}");
+    // "… would need about F N and T N·m per screw, beyond the robot's limits (5000 N, 0.5 N·m)"
+    let torque: f64 = probe
+        .split(" N·m per screw")
+        .next()
+        .and_then(|head| head.rsplit(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no torque named: {probe}"));
+    assert!(torque > 0.5, "{probe}");
 }
 
 #[test]

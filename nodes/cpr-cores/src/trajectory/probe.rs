@@ -115,11 +115,21 @@ pub struct ProbeLimits {
 pub enum ProbeVerdict {
     /// The set depth is within the limits; `force` is what it needs (N, with the margin).
     Full { force: f64 },
-    /// Compress at `depth` (m) instead of the set depth, which needs `needed` (N).
-    Reduced { depth: f64, needed: f64, force: f64 },
-    /// No guideline depth is within the limits: the set depth needs `needed` (N); the robot can
-    /// deliver `deliverable` (m).
-    Refused { needed: f64, deliverable: f64 },
+    /// Compress at `depth` (m) instead of the set depth, which needs `needed` (N) and
+    /// `needed_torque` (N·m on the most loaded screw).
+    Reduced {
+        depth: f64,
+        needed: f64,
+        needed_torque: f64,
+        force: f64,
+    },
+    /// No guideline depth is within the limits: the set depth needs `needed` (N) and
+    /// `needed_torque` (N·m); the robot can deliver `deliverable` (m).
+    Refused {
+        needed: f64,
+        needed_torque: f64,
+        deliverable: f64,
+    },
     /// Too few force measurements during the press to predict anything.
     NoMeasurement,
 }
@@ -134,16 +144,25 @@ impl ProbeVerdict {
                 mm(set_depth),
                 limits.max_force
             ),
-            ProbeVerdict::Reduced { depth, needed, force } => format!(
-                "chest probe: {:.1} mm would need about {needed:.0} N, beyond the robot's limits ({:.0} N, {} N·m per screw): \
+            ProbeVerdict::Reduced {
+                depth,
+                needed,
+                needed_torque,
+                force,
+            } => format!(
+                "chest probe: {:.1} mm would need about {needed:.0} N and {needed_torque:.2} N·m per screw, beyond the robot's limits ({:.0} N, {} N·m): \
                  reducing the depth to {:.1} mm (about {force:.0} N)",
                 mm(set_depth),
                 limits.max_force,
                 limits.torque_limit,
                 mm(depth)
             ),
-            ProbeVerdict::Refused { needed, deliverable } => format!(
-                "chest probe: {:.1} mm would need about {needed:.0} N, beyond the robot's limits ({:.0} N, {} N·m per screw); \
+            ProbeVerdict::Refused {
+                needed,
+                needed_torque,
+                deliverable,
+            } => format!(
+                "chest probe: {:.1} mm would need about {needed:.0} N and {needed_torque:.2} N·m per screw, beyond the robot's limits ({:.0} N, {} N·m); \
                  it can deliver {:.1} mm, below the guidelines' {:.0} mm: compressions refused",
                 mm(set_depth),
                 limits.max_force,
@@ -159,24 +178,24 @@ impl ProbeVerdict {
     }
 }
 
-/// The force (N, with the margin) a stroke to `depth` below `start` needs, if it is within
-/// `limits`; Err(force) when it is not.
+/// The force (N, with the margin) and screw torque (N·m) a stroke to `depth` below `start`
+/// needs, if they are within `limits`; Err(both) when they are not.
 fn within_limits(
     model: &RobotModel,
     start: &Vector3<f64>,
     fit: &ChestFit,
     limits: &ProbeLimits,
     depth: f64,
-) -> Result<f64, f64> {
+) -> Result<(f64, f64), (f64, f64)> {
     let peak = fit.stroke_peak(depth).unwrap_or(f64::INFINITY);
     let force = limits.force_margin * peak.max(0.0);
     let bottom = start - Vector3::new(0.0, 0.0, depth);
     let torque = static_torque(model, &bottom, &Vector3::new(0.0, 0.0, force))
         .map_or(f64::INFINITY, |tau| tau.amax());
     if force <= limits.max_force && torque <= limits.torque_limit {
-        Ok(force)
+        Ok((force, torque))
     } else {
-        Err(force)
+        Err((force, torque))
     }
 }
 
@@ -192,9 +211,9 @@ pub fn judge(
         return ProbeVerdict::NoMeasurement;
     }
     let ok = |d: f64| within_limits(model, start, fit, limits, d);
-    let needed = match ok(set_depth) {
-        Ok(force) => return ProbeVerdict::Full { force },
-        Err(force) => force,
+    let (needed, needed_torque) = match ok(set_depth) {
+        Ok((force, _)) => return ProbeVerdict::Full { force },
+        Err(need) => need,
     };
     // The deepest depth within the limits: force and torque grow with depth.
     let (mut within, mut beyond) = (0.0, set_depth);
@@ -209,15 +228,17 @@ pub fn judge(
     let deliverable = (within * 1e4).floor() / 1e4;
     if deliverable >= DEPTH_RANGE_M.0 - 1e-12 {
         let depth = deliverable.max(DEPTH_RANGE_M.0);
-        let force = ok(depth).unwrap_or(f64::NAN);
+        let force = ok(depth).map_or(f64::NAN, |(force, _)| force);
         ProbeVerdict::Reduced {
             depth,
             needed,
+            needed_torque,
             force,
         }
     } else {
         ProbeVerdict::Refused {
             needed,
+            needed_torque,
             deliverable,
         }
     }
@@ -460,6 +481,7 @@ mod tests {
             depth,
             needed,
             force,
+            ..
         } = verdict
         else {
             panic!("{verdict:?}")
@@ -488,6 +510,7 @@ mod tests {
         let ProbeVerdict::Refused {
             needed,
             deliverable,
+            ..
         } = v
         else {
             panic!("{v:?}")
@@ -520,9 +543,15 @@ mod tests {
         };
         let fit = chest.probed();
         let v = judge(&model(), &start(), &fit, 0.053, &limits);
-        let ProbeVerdict::Refused { deliverable, .. } = v else {
+        let ProbeVerdict::Refused {
+            deliverable,
+            needed_torque,
+            ..
+        } = v
+        else {
             panic!("{v:?}")
         };
+        assert!(needed_torque > 0.5, "{needed_torque}");
         let torque_at = |d: f64| {
             let f = LIMITS.force_margin * fit.stroke_peak(d).unwrap();
             static_torque(

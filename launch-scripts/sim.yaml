@@ -14,7 +14,7 @@ nodes:
     executable: cpr-recorder
     enabled: "${record}"
     critical: false
-    args: [--ros-args, -p, "output:=${record}", -p, "append:=true"]
+    args: [--ros-args, -p, "output:=${record}", -p, "append:=true", -p, "foxglove_port:=${foxglove_port}"]
     ready: {log: " up", timeout: 15}
     stop_timeout: 10
   # --baud: as the bridge's baud_rate in params/sim.yaml (2 Mbaud, see there).

@@ -4,10 +4,11 @@
 //! Ctrl-C, SIGTERM, at `--duration`, or when a node critical to the loop dies; a node that is
 //! not (`critical: false`: the recorder) is restarted with backoff while CPR goes on.
 //!
-//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR] [--params F]
-//! [--controller separate|composed]` runs launch-scripts/sim.yaml (built in) on the simulated
-//! DCT0040; `cpr-launch FILE [--duration S] [--record DIR] [--controller separate|composed]`
-//! runs any launch file (`${record}` is DIR).
+//! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR [--foxglove PORT]]
+//! [--params F] [--controller separate|composed]` runs launch-scripts/sim.yaml (built in) on the
+//! simulated DCT0040; `cpr-launch FILE [--duration S] [--record DIR [--foxglove PORT]]
+//! [--controller separate|composed]` runs any launch file (`${record}` is DIR,
+//! `${foxglove_port}` PORT or 0: the recorder's live view for Foxglove).
 //!
 //! `--controller` (default `separate`) sets `${controller}` (the bridge's `controller`
 //! parameter) and `${controller_process}` (`true` for separate, empty for composed: the
@@ -56,6 +57,10 @@ enum Command {
         /// Record every topic to a rosbag2 MCAP bag in DIR.
         #[arg(long, value_name = "DIR")]
         record: Option<PathBuf>,
+        /// With --record: the recorder also serves what it records live to Foxglove
+        /// (WebSocket, ws://127.0.0.1:PORT).
+        #[arg(long, value_name = "PORT", value_parser = clap::value_parser!(u16).range(1..))]
+        foxglove: Option<u16>,
         /// ROS 2 parameter file for every node (default: params/sim.yaml, built in).
         #[arg(long, value_name = "F")]
         params: Option<PathBuf>,
@@ -118,16 +123,24 @@ fn main() {
     let mut variables = BTreeMap::from([
         ("run_dir".to_string(), run_dir.display().to_string()),
         ("record".to_string(), String::new()),
+        ("foxglove_port".to_string(), "0".to_string()),
     ]);
     let (text, source, duration, params_path) = match cli.command {
         Command::Sim {
             mode,
             duration,
             record,
+            foxglove,
             params,
             controller,
         } => {
             controller_variables(&mut variables, &controller);
+            if let Some(port) = foxglove {
+                if record.is_none() {
+                    bad_input("--foxglove needs --record DIR (the recorder serves the live view)");
+                }
+                variables.insert("foxglove_port".into(), port.to_string());
+            }
             if let Some(dir) = record {
                 variables.insert("record".into(), record_dir(&dir));
             }
@@ -207,10 +220,24 @@ fn main() {
                             .unwrap_or_else(|| bad_input("--record needs a directory"));
                         variables.insert("record".into(), record_dir(&PathBuf::from(value)));
                     }
+                    "--foxglove" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--foxglove needs a port"));
+                        match value.parse::<u16>() {
+                            Ok(port) if port > 0 => {
+                                variables.insert("foxglove_port".into(), port.to_string());
+                            }
+                            _ => bad_input(format!("--foxglove {value}: not a TCP port (1-65535)")),
+                        }
+                    }
                     other => bad_input(format!(
                         "unexpected argument '{other}' after the launch file"
                     )),
                 }
+            }
+            if variables["foxglove_port"] != "0" && variables["record"].is_empty() {
+                bad_input("--foxglove needs --record DIR (the recorder serves the live view)");
             }
             let text = std::fs::read_to_string(&file)
                 .unwrap_or_else(|e| bad_input(format!("{file}: {e}")));

@@ -8,6 +8,7 @@
 //! time = the sender's DDS source timestamp); lost samples are counted from DDS sequence numbers and reported on
 //! /diagnostics; the bag is written by its own thread, flushed about every second.
 
+pub mod live;
 pub mod play;
 pub mod raw;
 pub mod recorder;

@@ -4,6 +4,7 @@
 //! reader history so 1 kHz best-effort streams are not thinned, and the bag written by its
 //! own thread behind a bounded queue that is never waited on.
 
+use crate::live::{LiveServer, LiveTopic};
 use crate::raw::{RawAdapter, RawPayload};
 use crate::stats::{totals, TopicStats};
 use crate::topics::{
@@ -29,6 +30,9 @@ use std::path::PathBuf;
 use std::sync::mpsc::{channel, sync_channel, Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
+
+/// Messages that may wait for the live view's hub before new ones are not shown.
+const LIVE_QUEUE: usize = 10_000;
 
 /// The recorder's parameters (all read-only: they shape the bag from its first byte).
 pub fn parameter_declarations() -> Vec<ParameterDeclaration> {
@@ -77,6 +81,13 @@ pub fn parameter_declarations() -> Vec<ParameterDeclaration> {
             .description("samples each DDS reader keeps before the recorder takes them")
             .integer_range(1, 100_000, 0)
             .read_only(),
+        ParameterDeclaration::new("foxglove_port", 0i64)
+            .description("serve what is recorded live to Foxglove (WebSocket protocol v1) on this TCP port; 0: no live view")
+            .integer_range(0, 65535, 0)
+            .read_only(),
+        ParameterDeclaration::new("foxglove_address", "127.0.0.1")
+            .description("the live view's listening address: this host only by default; another address (e.g. 0.0.0.0) serves other hosts")
+            .read_only(),
         ParameterDeclaration::new("discovery_period_s", 0.5)
             .description("how often newly discovered topics are looked for, s")
             .float_range(0.05, 60.0, 0.0)
@@ -106,6 +117,8 @@ pub struct Settings {
     pub queue_size: usize,
     pub history_depth: usize,
     pub discovery_period: Duration,
+    /// Where the live view listens (`foxglove_address`, `foxglove_port`); None: no live view.
+    pub live: Option<std::net::SocketAddr>,
 }
 
 impl Settings {
@@ -147,6 +160,23 @@ impl Settings {
             ..WriterOptions::default()
         };
         let append = matches!(node.parameter("append"), Some(ParamValue::Bool(true)));
+        let port = integer("foxglove_port")?;
+        let live = if port == 0 {
+            None
+        } else {
+            let address = match node.parameter("foxglove_address") {
+                Some(ParamValue::String(s)) => s,
+                other => {
+                    return Err(format!(
+                        "parameter 'foxglove_address': expected an IP address, got {other:?}"
+                    ))
+                }
+            };
+            let ip: std::net::IpAddr = address.parse().map_err(|_| {
+                format!("parameter 'foxglove_address': '{address}' is not an IP address")
+            })?;
+            Some(std::net::SocketAddr::new(ip, port as u16))
+        };
         Ok(Settings {
             output,
             append,
@@ -156,6 +186,7 @@ impl Settings {
             queue_size: integer("queue_size")? as usize,
             history_depth: integer("history_depth")? as usize,
             discovery_period: Duration::from_secs_f64(seconds("discovery_period_s")?),
+            live,
         })
     }
 }
@@ -180,6 +211,7 @@ struct Recorder {
     participant: Option<DomainParticipant>,
     /// Topics already reported as not recordable.
     reported: BTreeSet<String>,
+    live: Option<Arc<LiveServer>>,
 }
 
 fn profile(qos: TopicQos, depth: usize) -> QosProfile {
@@ -259,6 +291,15 @@ impl Recorder {
                 self.new_topics
                     .send(NewTopic(index, info))
                     .map_err(|_| "the bag writer has stopped".to_string())?;
+                if let Some(live) = &self.live {
+                    live.topic(LiveTopic {
+                        index,
+                        name: name.to_string(),
+                        type_name: known.ros_name.to_string(),
+                        schema: known.definition.clone(),
+                        latched: qos.transient_local,
+                    });
+                }
                 self.topics.insert(
                     name.to_string(),
                     Recorded {
@@ -272,6 +313,7 @@ impl Recorder {
         };
         let stats = Arc::clone(&self.stats);
         let commands = self.commands.clone();
+        let live = self.live.clone();
         tokio::task::spawn_local(async move {
             let stream = reader.as_async_stream();
             futures::pin_mut!(stream);
@@ -290,10 +332,14 @@ impl Recorder {
                 if !topic.accept(change.writer_guid.to_bytes(), sequence) {
                     continue;
                 }
+                let log_time_ns = topic.log_time(log_time_ns);
+                if let Some(live) = &live {
+                    live.message(index, log_time_ns, &change.sample.0);
+                }
                 let command = Command::Message {
                     index,
                     sequence: sequence as u32,
-                    log_time_ns: topic.log_time(log_time_ns),
+                    log_time_ns,
                     publish_time_ns,
                     data: change.sample.0,
                 };
@@ -424,6 +470,23 @@ pub async fn run(node: &mut RosNode, settings: Settings, bag: BagWriter) -> i32 
         }
     };
     let output = settings.output.display().to_string();
+    let live = settings.live.and_then(|address| {
+        match LiveServer::start(address, LIVE_QUEUE) {
+            Ok(server) => {
+                log.info(&format!(
+                    "live view for Foxglove on ws://{} (open it in Foxglove: Open connection → Foxglove WebSocket)",
+                    server.address()
+                ));
+                Some(Arc::new(server))
+            }
+            Err(e) => {
+                log.error(&format!(
+                    "no live view: cannot listen on {address} ({e}); recording goes on"
+                ));
+                None
+            }
+        }
+    });
     let mut recorder = Recorder {
         settings,
         types: known_types(),
@@ -434,6 +497,7 @@ pub async fn run(node: &mut RosNode, settings: Settings, bag: BagWriter) -> i32 
         subscriber: None,
         participant: None,
         reported: BTreeSet::new(),
+        live,
     };
     for (name, type_name, qos) in design_topics() {
         if recorder.settings.filter.matches(name) {

@@ -2,9 +2,13 @@
 //! protocol specification (`tests/support/foxglove_client.py`, not from the server's code):
 //! it connects to the recorder of a running stack, lists the channels, subscribes, and
 //! decodes each topic's message with the schema its channel advertised (mcap-ros2-support's
-//! ros2msg decoder). The latched topics reach a viewer that joins late.
+//! ros2msg decoder). The latched topics reach a viewer that joins late, and every message
+//! path of the repository's Foxglove layout (launch-scripts/foxglove-layout.json) resolves
+//! in the messages served.
 
-use cpr_integration_tests::{binary, python_peer, ChildGuard, NetNs, Stack};
+use cpr_integration_tests::{
+    binary, python_peer, repo_root, ChildGuard, ControllerForm, NetNs, Stack,
+};
 use serde_json::Value;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -12,7 +16,8 @@ const PORT: u16 = 8765;
 
 #[test]
 fn a_foxglove_client_lists_the_channels_and_decodes_the_robot_live() {
-    let mut stack = Stack::start("live-view", &[], &[]);
+    // Compressing, so every topic of the layout flows (setpoints, status).
+    let mut stack = Stack::compressing("live-view", ControllerForm::Separate);
     stack.start_node("state-publisher", "cpr-state-publisher", &[]);
     let bag = stack.run_dir.join("bag");
     let mut recorder = stack.ns.command(binary("cpr-recorder"));
@@ -27,7 +32,10 @@ fn a_foxglove_client_lists_the_channels_and_decodes_the_robot_live() {
     // Joins after the state publisher sent its latched topics.
     std::thread::sleep(Duration::from_secs(2));
     let mut client = python_peer(&stack.ns, "foxglove_client.py");
+    let layout = repo_root().join("launch-scripts/foxglove-layout.json");
     client.args([
+        "--layout",
+        &layout.display().to_string(),
         &format!("ws://127.0.0.1:{PORT}"),
         "30",
         "/cpr/joint_states",
@@ -107,6 +115,25 @@ fn a_foxglove_client_lists_the_channels_and_decodes_the_robot_live() {
         .as_array()
         .expect("transforms");
     assert!(!statics.is_empty());
+    // The layout's panels: each message path resolves to a value of the live messages.
+    let paths = result["layout"].as_object().expect("layout paths");
+    assert!(paths.len() >= 9, "{paths:?}");
+    for (path, value) in paths {
+        assert!(
+            !value.as_str().is_some_and(|v| v.starts_with("error")),
+            "{path}: {value}"
+        );
+        if path.contains(".z")
+            || path.contains('[')
+            || path.ends_with("_m")
+            || path.ends_with("_min")
+        {
+            assert!(
+                value.as_f64().is_some_and(f64::is_finite),
+                "{path}: {value}"
+            );
+        }
+    }
     drop(stack);
 }
 

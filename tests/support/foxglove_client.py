@@ -7,10 +7,14 @@ It connects with the subprotocol `foxglove.websocket.v1`, reads `serverInfo` and
 decodes the first message of each with the schema its channel advertised (the ros2msg
 decoder of mcap-ros2-support, which nobody here wrote). Prints one JSON object.
 
-usage: foxglove_client.py WS_URL SECONDS TOPIC...
+usage: foxglove_client.py [--layout FILE] WS_URL SECONDS TOPIC...
+With --layout, the topics of a Foxglove layout's panels are subscribed to as well, and each
+panel's message path (`/topic.field[index]…`) is resolved in the decoded message: "layout" in
+the output maps each path to its value, or to an "error: …" string.
 exit 3 when a package is missing, 1 when the server does not give what is asked within
 SECONDS.
 """
+import re
 import json
 import struct
 import sys
@@ -39,8 +43,50 @@ def plain(value):
     return value
 
 
+def layout_paths(path):
+    """The message paths of a layout's Plot, RawMessages and 3D (URDF topic) panels."""
+    layout = json.load(open(path))
+    paths = []
+    for panel in layout["configById"].values():
+        paths += [p["value"] for p in panel.get("paths", [])]
+        if "topicPath" in panel:
+            paths.append(panel["topicPath"])
+        for layer in panel.get("layers", {}).values():
+            if layer.get("sourceType") == "topic":
+                paths.append(layer["topic"] + ".data")
+    return paths
+
+
+def split_path(path):
+    """'/cpr/controller_state.position_error[0]' -> ('/cpr/controller_state', ['position_error', 0])"""
+    topic, _, rest = path.partition(".")
+    steps = []
+    for part in filter(None, rest.split(".")):
+        m = re.fullmatch(r"(\w+)((?:\[\d+\])*)", part)
+        if not m:
+            raise ValueError(f"not a message path step: {part}")
+        steps.append(m.group(1))
+        steps += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    return topic, steps
+
+
+def resolve(message, steps):
+    value = message
+    for step in steps:
+        value = value[step]
+    return value
+
+
 def main():
-    url, seconds, topics = sys.argv[1], float(sys.argv[2]), sys.argv[3:]
+    args = sys.argv[1:]
+    layout = []
+    if args[:1] == ["--layout"]:
+        layout, args = layout_paths(args[1]), args[2:]
+    url, seconds, topics = args[0], float(args[1]), args[2:]
+    for path in layout:
+        topic, _ = split_path(path)
+        if topic not in topics:
+            topics.append(topic)
     deadline = time.time() + seconds
     ws = None
     while ws is None:
@@ -101,6 +147,13 @@ def main():
                 "received_at_ns": time.time_ns(),
                 "message": plain(decoders[name](m[13:])),
             }
+    out["layout"] = {}
+    for path in layout:
+        topic, steps = split_path(path)
+        try:
+            out["layout"][path] = resolve(out["messages"][topic]["message"], steps)
+        except (KeyError, IndexError, TypeError) as e:
+            out["layout"][path] = f"error: {e!r}"
     print(json.dumps(out))
     return 0
 

@@ -7,8 +7,9 @@
 //! lets the trajectory find the chest, its effort commands are on the topic, its `~/reset`
 //! answers), compressions reach depth at the set rate (the checks of tests/cpr_compressions.rs
 //! over fewer strokes), an e-stop from a participant the project did not write zeroes the
-//! torque, and a kill -9 of the bridge (controller and link in one process) leaves the
-//! drive to its watchdog. Bounds as in tests/faults.rs: what no stall of a loaded 2-core
+//! torque, a kill -9 of the bridge (controller and link in one process) leaves the drive
+//! to its watchdog, and a kill -9 of the trajectory leaves the composed controller holding
+//! (stale setpoints). Bounds as in tests/faults.rs: what no stall of a loaded 2-core
 //! virtual machine breaks (safe state within 200 ms, 15 / 20 mm, at rest for 1 s).
 
 use cpr_integration_tests::compressions::{check, start_height, strokes};
@@ -133,14 +134,7 @@ fn composed_controller_compresses_to_depth_and_an_estop_zeroes_the_torque() {
 #[test]
 fn kill_composed_bridge_during_compressions() {
     let mut stack = compressing("composed-kill");
-    let at = stack.plant().position;
-    let t = Instant::now();
-    stack
-        .process("bridge")
-        .and_then(|p| p.child.as_mut())
-        .expect("bridge")
-        .kill()
-        .expect("kill -9");
+    let (t, at) = stack.kill("bridge");
     // Link and controller die together: the drive watchdog (20 ms in sim.yaml) zeroes the
     // torque.
     stack.await_safe_state(
@@ -148,6 +142,25 @@ fn kill_composed_bridge_during_compressions() {
         t,
         at,
         SafeStateBound::torque_free(200, 20.0),
+        true,
+    );
+}
+
+#[test]
+fn kill_trajectory_during_composed_compressions_holds() {
+    // Stale setpoints: the composed controller extrapolates the last one for its 50 ms
+    // setpoint timeout, then holds where the platform is (the same row as the separate
+    // form's in tests/faults.rs: an active hold at rest counts as safe).
+    let mut stack = compressing("composed-k-trj");
+    let (t, at) = stack.kill("trajectory");
+    stack.await_safe_state(
+        "kill-9 trajectory (composed)",
+        t,
+        at,
+        SafeStateBound {
+            torque_free: false,
+            ..SafeStateBound::torque_free(3000, 40.0)
+        },
         true,
     );
 }

@@ -40,22 +40,10 @@ fn compressing(label: &str) -> Stack {
     Stack::compressing(label, ControllerForm::Separate)
 }
 
-/// SIGKILL of the node started under `label`; returns the time and the position then.
-fn kill(stack: &mut Stack, label: &str) -> (Instant, [f64; 3]) {
-    let at = stack.plant().position;
-    let t = Instant::now();
-    let child = stack
-        .process(label)
-        .and_then(|p| p.child.as_mut())
-        .unwrap_or_else(|| panic!("no process {label}"));
-    child.kill().expect("kill -9");
-    (t, at)
-}
-
 #[test]
 fn kill_controller_during_compressions() {
     let mut stack = compressing("k-ctl");
-    let (t, at) = kill(&mut stack, "controller");
+    let (t, at) = stack.kill("controller");
     // The bridge: stale commands (10 cycles) → zero torque; the drive watchdog behind it.
     stack.await_safe_state(
         "kill-9 controller",
@@ -69,7 +57,7 @@ fn kill_controller_during_compressions() {
 #[test]
 fn kill_bridge_during_compressions() {
     let mut stack = compressing("k-brg");
-    let (t, at) = kill(&mut stack, "bridge");
+    let (t, at) = stack.kill("bridge");
     // The drive watchdog (20 ms in sim.yaml) zeroes the torque.
     stack.await_safe_state(
         "kill-9 bridge",
@@ -83,7 +71,7 @@ fn kill_bridge_during_compressions() {
 #[test]
 fn kill_trajectory_during_compressions() {
     let mut stack = compressing("k-trj");
-    let (t, at) = kill(&mut stack, "trajectory");
+    let (t, at) = stack.kill("trajectory");
     stack.await_safe_state(
         "kill-9 trajectory",
         t,

@@ -226,6 +226,19 @@ impl Stack {
         Stack::start_on(label, sim_args, extra, true, false)
     }
 
+    /// SIGKILL of the process started under `label`; returns the time and the platform's
+    /// true position then.
+    pub fn kill(&mut self, label: &str) -> (Instant, [f64; 3]) {
+        let at = self.plant().position;
+        let t = Instant::now();
+        let child = self
+            .process(label)
+            .and_then(|p| p.child.as_mut())
+            .unwrap_or_else(|| panic!("no process {label}"));
+        child.kill().expect("kill -9");
+        (t, at)
+    }
+
     /// The stack compressing as `cpr-launch sim --mode cpr` does: the simulated chest, the
     /// contact gains, auto start (find the chest, lock, start); returns once two compressions
     /// are done.

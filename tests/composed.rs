@@ -157,10 +157,7 @@ fn kill_trajectory_during_composed_compressions_holds() {
         "kill-9 trajectory (composed)",
         t,
         at,
-        SafeStateBound {
-            torque_free: false,
-            ..SafeStateBound::torque_free(3000, 40.0)
-        },
+        SafeStateBound::held(3000, 40.0),
         true,
     );
 }

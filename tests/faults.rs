@@ -76,10 +76,7 @@ fn kill_trajectory_during_compressions() {
         "kill-9 trajectory",
         t,
         at,
-        SafeStateBound {
-            torque_free: false,
-            ..SafeStateBound::torque_free(3000, 40.0)
-        },
+        SafeStateBound::held(3000, 40.0),
         true,
     );
 }

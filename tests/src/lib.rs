@@ -587,6 +587,15 @@ impl SafeStateBound {
             torque_free: true,
         }
     }
+
+    /// At rest within `ms`, within `mm` of the position at the fault, for 1 s, zero torque
+    /// or an active hold (the controller holding on stale setpoints).
+    pub fn held(ms: u64, mm: f64) -> Self {
+        SafeStateBound {
+            torque_free: false,
+            ..SafeStateBound::torque_free(ms, mm)
+        }
+    }
 }
 
 /// The contact gains `cpr-launch sim --mode cpr` gives the controller.

@@ -520,6 +520,7 @@ pub async fn run(node: &mut RosNode, settings: Settings, bag: BagWriter) -> i32 
     let shutdown = shutdown_signal();
     tokio::pin!(shutdown);
     let mut last = (0u64, 0u64);
+    let mut live_dropped = 0u64;
     let mut error_reported = false;
     loop {
         tokio::select! {
@@ -539,6 +540,16 @@ pub async fn run(node: &mut RosNode, settings: Settings, bag: BagWriter) -> i32 
                     log.error(&format!(
                         "bag writing stopped: {e}; nothing more is recorded to {output} (the other nodes are not affected)"
                     ));
+                }
+                if let Some(live) = &recorder.live {
+                    let dropped = live.dropped();
+                    if dropped > live_dropped {
+                        log.warn(&format!(
+                            "live view: {} messages not shown in the last second (its queue was full; the bag has them)",
+                            dropped - live_dropped
+                        ));
+                        live_dropped = dropped;
+                    }
                 }
                 if new_lost > 0 || new_dropped > 0 {
                     log.warn(&format!(

@@ -43,7 +43,7 @@ cpr_params::parameters! {
         contact_force: f64 = 10.0 => [range(0.5, 200.0)];
         /// the chest probe before the first stroke presses this far below the start position (m; below the 20 mm at which analyses count a stroke); 0: no probe, the set depth is not checked against the chest
         chest_probe_depth: f64 = 0.018 => [range(0.0, 0.019)];
-        /// mean speed of the chest probe's press, each way (m/s)
+        /// speed of the chest probe's press down, constant (m/s); the return takes depth / speed
         chest_probe_speed: f64 = 0.03 => [range(0.005, 0.1)];
         /// the largest contact force a stroke may need (N): keep it the supervisor's max_force
         max_force: f64 = crate::robot::DEFAULT_MAX_FORCE => [range(1.0, 5000.0)];

@@ -11,7 +11,7 @@ use super::jog::{in_cylinder, plan_to_target, Jog, TargetPath, TargetPlan};
 use super::measure::{ContactDetector, Descent, StrokeMeter};
 use super::paper::{PaperTrajectory, PERIOD};
 use super::phase::{Phase, PhaseMachine, Request};
-use super::probe::{judge, ChestProbe, ProbeLimits, ProbeVerdict};
+use super::probe::{ChestProbe, ProbeLimits, ProbeVerdict};
 use super::profile::{MotionSample, Move, MoveLimits};
 use cpr_model::feasibility::{check_compression, check_path, check_position};
 use cpr_model::workspace::{usable_cylinder_closed_form, UsableCylinder};
@@ -52,7 +52,7 @@ pub struct Config {
 pub struct ChestProbeConfig {
     /// How far below the start position it presses (m).
     pub depth: f64,
-    /// Mean speed of the press, each way (m/s).
+    /// Speed of the press down, constant (m/s); the return takes depth / speed.
     pub speed: f64,
     pub limits: ProbeLimits,
 }
@@ -496,13 +496,7 @@ impl Driver {
             return;
         };
         let probe = *probe;
-        let verdict = judge(
-            &self.model,
-            &probe.start(),
-            probe.fit(),
-            self.settings.depth,
-            &config.limits,
-        );
+        let verdict = probe.verdict(&self.model, self.settings.depth, &config.limits);
         let line = verdict.describe(self.settings.depth, &config.limits);
         match verdict {
             ProbeVerdict::Full { .. } => self.event(EventLevel::Info, line),
@@ -668,13 +662,7 @@ impl Driver {
         }
         if let (Some(probe), Some(config)) = (&self.probed, self.config.chest_probe) {
             if settings.depth > self.settings.depth {
-                let verdict = judge(
-                    &self.model,
-                    &probe.start(),
-                    probe.fit(),
-                    settings.depth,
-                    &config.limits,
-                );
+                let verdict = probe.verdict(&self.model, settings.depth, &config.limits);
                 if !matches!(verdict, ProbeVerdict::Full { .. }) {
                     return Err(format!(
                         "depth {:.1} mm refused: {}",

@@ -90,12 +90,11 @@ impl ChestFit {
             .map(|c| c[0] + depth * (c[1] + depth * c[2]))
     }
 
-    /// The largest force of the fit over a stroke to `depth` (m): F at every depth the
-    /// stroke passes, 0 to `depth` (N).
+    /// The largest force of the fit over a stroke to `depth` (m), the depths 0 to `depth`
+    /// it passes (N): at one of the two ends, since the fit is never concave (c₂ ≥ 0).
     pub fn stroke_peak(&self, depth: f64) -> Option<f64> {
-        (0..=100)
-            .map(|k| self.predict(depth * k as f64 / 100.0))
-            .try_fold(f64::NEG_INFINITY, |peak, f| f.map(|f| peak.max(f)))
+        let [c0, c1, c2] = self.coefficients()?;
+        Some(c0.max(c0 + depth * (c1 + depth * c2)))
     }
 }
 
@@ -293,6 +292,16 @@ impl ChestProbe {
 
     pub fn fit(&self) -> &ChestFit {
         &self.fit
+    }
+
+    /// The verdict of this press's fit for compressing to `set_depth` ([`judge`]).
+    pub fn verdict(
+        &self,
+        model: &RobotModel,
+        set_depth: f64,
+        limits: &ProbeLimits,
+    ) -> ProbeVerdict {
+        judge(model, &self.start, &self.fit, set_depth, limits)
     }
 
     pub fn sample(&self, t: f64) -> MotionSample {

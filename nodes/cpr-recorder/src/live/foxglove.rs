@@ -78,10 +78,9 @@ impl LiveServer {
         std::thread::Builder::new()
             .name("foxglove-accept".into())
             .spawn(move || accept_loop(listener, accepting))?;
-        let hub_control = control.clone();
         std::thread::Builder::new()
             .name("foxglove-hub".into())
-            .spawn(move || Hub::default().run(control_rx, messages_rx, hub_control))?;
+            .spawn(move || Hub::default().run(control_rx, messages_rx))?;
         Ok(LiveServer {
             control,
             messages,
@@ -202,12 +201,8 @@ fn data_frame(subscription: u32, log_time_ns: u64, data: &[u8]) -> Vec<u8> {
 }
 
 impl Hub {
-    fn run(
-        mut self,
-        control: Receiver<Control>,
-        messages: Receiver<Message>,
-        _keep_open: Sender<Control>,
-    ) {
+    /// Serves until the recorder's [`LiveServer`] is gone.
+    fn run(mut self, control: Receiver<Control>, messages: Receiver<Message>) {
         loop {
             while let Ok(c) = control.try_recv() {
                 self.control(c);

@@ -28,6 +28,14 @@ talks to our nodes with ROS 2 type and topic names.
     cyclone_peer.py rosout [--duration S] [--node LOGGER]
                                                    # join /rosout with rcl's QoS, print what
                                                    # arrives in S s and the QoS of its writers
+    cyclone_peer.py compress [--mode M] [--rate R] [--depth D] [--duration S] [--count N]
+                             [--cancel-after S] [--timeout S]
+                                                   # one goal of the action /cpr/compress
+                                                   # (cpr_msgs/action/Compress) by the rcl
+                                                   # action protocol: send_goal, get_result
+                                                   # at once (answered when the goal ends),
+                                                   # feedback and status read meanwhile, and
+                                                   # cancel_goal S s after acceptance
     cyclone_peer.py endpoints TOPIC [--timeout S]  # readers and writers of a DDS topic (e.g.
                                                    # rt/cpr/joint_states) from the DCPSPublication
                                                    # and DCPSSubscription builtin topics, with
@@ -58,15 +66,16 @@ from cyclonedds.builtin import (  # noqa: E402
 from cyclonedds.core import Qos, Policy  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import float64, int64, sequence, uint8, uint64  # noqa: E402
+from cyclonedds.idl.types import float64, int8, int64, sequence, uint8, uint32, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
 from make_fixtures import (  # noqa: E402
-    Bool, CprStatus, Header, JointSetpoint, JointState, Log, Point, PointStamped, TaskSetpoint, Time,
-    Vector3)
+    Bool, Compress_FeedbackMessage, Compress_Goal, Compress_SendGoal_Request, CprStatus, GoalInfo,
+    GoalStatusArray, Header, JointSetpoint, JointState, Log, Point, PointStamped, TaskSetpoint, Time,
+    UUID, Vector3)
 
 POINT = dict(x=0.0125, y=-0.025, z=-0.11875)
 FRAME = "cpr_base"
@@ -425,30 +434,51 @@ def parameter_value(value):
     return ParameterValue(**fields)
 
 
-def call_service(dp, service, request_type, response_type, request, timeout_s):
-    """One call of `service` (/ns/node/name) as ROS 2 maps services onto DDS: the request on
-    rq<service>Request, the reply on rr<service>Reply (reliable, volatile, keep last 10, rmw's
-    services profile). The request carries no header in its payload: rmw_fastrtps, Jazzy's
+class ServiceCall:
+    """A client of `service` (/ns/node/name) as ROS 2 maps services onto DDS: requests on
+    rq<service>Request, replies on rr<service>Reply (reliable, volatile, keep last 10, rmw's
+    services profile). A request carries no header in its payload: rmw_fastrtps, Jazzy's
     default, sends the request id as the RTPS related-sample-identity inline QoS instead, which
     this binding cannot write; the server then takes the request's own sample identity (writer
-    GUID and sequence number), as RPC over DDS's enhanced mapping defines it. Returns the reply
-    or None on a timeout."""
-    qos = reliable(depth=10)
-    writer = DataWriter(dp, Topic(dp, f"rq{service}Request", request_type), qos=qos)
-    reader = DataReader(dp, Topic(dp, f"rr{service}Reply", response_type), qos=qos)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if (writer.get_publication_matched_status().current_count >= 1
-                and reader.get_subscription_matched_status().current_count >= 1):
-            break
-        time.sleep(0.01)
-    else:
+    GUID and sequence number), as RPC over DDS's enhanced mapping defines it."""
+
+    def __init__(self, dp, service, request_type, response_type):
+        qos = reliable(depth=10)
+        self.writer = DataWriter(dp, Topic(dp, f"rq{service}Request", request_type), qos=qos)
+        self.reader = DataReader(dp, Topic(dp, f"rr{service}Reply", response_type), qos=qos)
+
+    def matched(self):
+        return (self.writer.get_publication_matched_status().current_count >= 1
+                and self.reader.get_subscription_matched_status().current_count >= 1)
+
+    def wait_matched(self, deadline):
+        while time.monotonic() < deadline:
+            if self.matched():
+                # Discovery is symmetric but not simultaneous: give the server's reader a moment.
+                time.sleep(0.2)
+                return True
+            time.sleep(0.01)
+        return False
+
+    def send(self, request):
+        self.writer.write(request)
+
+    def reply(self):
+        for reply in self.reader.take(N=1):
+            return reply
         return None
-    # Discovery is symmetric but not simultaneous: give the server's reader a moment.
-    time.sleep(0.2)
-    writer.write(request)
+
+
+def call_service(dp, service, request_type, response_type, request, timeout_s):
+    """One call of `service` ([`ServiceCall`]). Returns the reply or None on a timeout."""
+    deadline = time.monotonic() + timeout_s
+    call = ServiceCall(dp, service, request_type, response_type)
+    if not call.wait_matched(deadline):
+        return None
+    call.send(request)
     while time.monotonic() < deadline:
-        for reply in reader.take(N=1):
+        reply = call.reply()
+        if reply is not None:
             return reply
         time.sleep(0.01)
     return None
@@ -595,6 +625,137 @@ def endpoints(topic, timeout_s):
     return 0 if writers else 1
 
 
+# ---------------------------------------------------------------- the Compress action
+# cpr_msgs/action/Compress's service parts and action_msgs/srv/CancelGoal, under their DDS
+# type names (the goal, feedback and status types are the fixtures').
+
+@dataclass
+@annotate.final
+class Compress_SendGoal_Response(
+        IdlStruct, typename="cpr_msgs::action::dds_::Compress_SendGoal_Response_"):
+    accepted: bool
+    stamp: Time
+
+
+@dataclass
+@annotate.final
+class Compress_GetResult_Request(
+        IdlStruct, typename="cpr_msgs::action::dds_::Compress_GetResult_Request_"):
+    goal_id: UUID
+
+
+@dataclass
+@annotate.final
+class Compress_Result(IdlStruct, typename="cpr_msgs::action::dds_::Compress_Result_"):
+    success: bool
+    reason: str
+    compressions_done: uint32
+    duration_s: float64
+    mean_rate_per_min: float64
+    mean_depth_m: float64
+
+
+@dataclass
+@annotate.final
+class Compress_GetResult_Response(
+        IdlStruct, typename="cpr_msgs::action::dds_::Compress_GetResult_Response_"):
+    status: int8
+    result: Compress_Result
+
+
+@dataclass
+@annotate.final
+class CancelGoal_Request(IdlStruct, typename="action_msgs::srv::dds_::CancelGoal_Request_"):
+    goal_info: GoalInfo
+
+
+@dataclass
+@annotate.final
+class CancelGoal_Response(IdlStruct, typename="action_msgs::srv::dds_::CancelGoal_Response_"):
+    return_code: int8
+    goals_canceling: sequence[GoalInfo]
+
+
+def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
+    """One goal through the rcl action protocol; prints what the server said, as JSON."""
+    dp = participant()
+    deadline = time.monotonic() + timeout_s
+    prefix = f"{action}/_action/"
+    send_goal = ServiceCall(dp, prefix + "send_goal", Compress_SendGoal_Request,
+                            Compress_SendGoal_Response)
+    get_result = ServiceCall(dp, prefix + "get_result", Compress_GetResult_Request,
+                             Compress_GetResult_Response)
+    cancel = ServiceCall(dp, prefix + "cancel_goal", CancelGoal_Request, CancelGoal_Response)
+    feedback = DataReader(dp, Topic(dp, f"rt{prefix}feedback", Compress_FeedbackMessage),
+                          qos=reliable(depth=10))
+    status = DataReader(dp, Topic(dp, f"rt{prefix}status", GoalStatusArray),
+                        qos=reliable(transient_local=True, depth=1))
+    out = {"accepted": None, "feedback": 0, "feedback_max_done": 0, "phases": [],
+           "statuses": [], "cancel": None, "result": None}
+    if not all(c.wait_matched(deadline) for c in (send_goal, get_result, cancel)):
+        out["error"] = "the action's services did not match"
+        print(json.dumps(out), flush=True)
+        return 1
+    goal_id = UUID(uuid=list(os.urandom(16)))
+    send_goal.send(Compress_SendGoal_Request(goal_id=goal_id, goal=goal))
+    response = None
+    while response is None and time.monotonic() < deadline:
+        response = send_goal.reply()
+        time.sleep(0.01)
+    if response is None:
+        out["error"] = "no send_goal response"
+        print(json.dumps(out), flush=True)
+        return 1
+    out["accepted"] = bool(response.accepted)
+    accepted_at = time.monotonic()
+    if response.accepted:
+        get_result.send(Compress_GetResult_Request(goal_id=goal_id))
+    while response.accepted and time.monotonic() < deadline:
+        for m in feedback.take(N=100):
+            if list(m.goal_id.uuid) != list(goal_id.uuid):
+                continue
+            out["feedback"] += 1
+            out["feedback_max_done"] = max(out["feedback_max_done"],
+                                           m.feedback.compressions_done)
+            if not out["phases"] or out["phases"][-1] != m.feedback.phase:
+                out["phases"].append(m.feedback.phase)
+        for array in status.take(N=10):
+            for s in array.status_list:
+                if list(s.goal_info.goal_id.uuid) == list(goal_id.uuid) and (
+                        not out["statuses"] or out["statuses"][-1] != s.status):
+                    out["statuses"].append(s.status)
+        if (cancel_after_s is not None and out["cancel"] is None
+                and time.monotonic() - accepted_at >= cancel_after_s):
+            cancel.send(CancelGoal_Request(goal_info=GoalInfo(goal_id=goal_id,
+                                                              stamp=Time(sec=0, nanosec=0))))
+            out["cancel"] = {}
+        if out["cancel"] == {}:
+            reply = cancel.reply()
+            if reply is not None:
+                out["cancel"] = {"return_code": reply.return_code,
+                                 "goals_canceling": len(reply.goals_canceling)}
+        result = get_result.reply()
+        if result is not None:
+            r = result.result
+            out["result"] = {
+                "status": result.status, "success": r.success, "reason": r.reason,
+                "compressions_done": r.compressions_done, "duration_s": r.duration_s,
+                "mean_rate_per_min": r.mean_rate_per_min, "mean_depth_m": r.mean_depth_m}
+            break
+        time.sleep(0.01)
+    # The terminal status, as the latched list says it after the result.
+    end = time.monotonic() + 1.0
+    while response.accepted and time.monotonic() < end:
+        for array in status.take(N=10):
+            for s in array.status_list:
+                if list(s.goal_info.goal_id.uuid) == list(goal_id.uuid) and (
+                        not out["statuses"] or out["statuses"][-1] != s.status):
+                    out["statuses"].append(s.status)
+        time.sleep(0.05)
+    print(json.dumps(out), flush=True)
+    return 0 if (out["result"] is not None or not out["accepted"]) else 1
+
+
 def main():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command", required=True)
@@ -629,6 +790,14 @@ def main():
     r = sub.add_parser("rosout")
     r.add_argument("--duration", type=float, default=3.0)
     r.add_argument("--node", default="")
+    c = sub.add_parser("compress")
+    c.add_argument("--mode", default="continuous")
+    c.add_argument("--rate", type=float, default=0.0)
+    c.add_argument("--depth", type=float, default=0.0)
+    c.add_argument("--duration", type=float, default=0.0)
+    c.add_argument("--count", type=int, default=0)
+    c.add_argument("--cancel-after", type=float)
+    c.add_argument("--timeout", type=float, default=30.0)
     n = sub.add_parser("endpoints")
     n.add_argument("topic")
     n.add_argument("--timeout", type=float, default=10.0)
@@ -648,6 +817,10 @@ def main():
                       args.timeout)
     if args.command == "rosout":
         return rosout(args.duration, args.node)
+    if args.command == "compress":
+        goal = Compress_Goal(mode=args.mode, rate_per_min=args.rate, depth_m=args.depth,
+                             duration_s=args.duration, compressions=args.count)
+        return compress(goal, args.cancel_after, args.timeout)
     if args.command == "endpoints":
         return endpoints(args.topic, args.timeout)
     if args.command == "flood":

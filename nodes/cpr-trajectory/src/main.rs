@@ -13,9 +13,11 @@ use cpr_ros::{shutdown_signal, NodeShell};
 use cpr_ros::{StartupError, TopicRole, Wire};
 use std::time::Duration;
 
+mod action;
 mod arguments;
 mod inputs;
 
+use action::CompressServer;
 use arguments::{rewrite_arguments, PROGRAM};
 use inputs::Inputs;
 
@@ -60,6 +62,7 @@ async fn run(
         triggers.push((request, node.service::<Trigger>(request.name())?));
     }
     let set_mode = node.service::<SetMode>("set_mode")?;
+    let mut compress = CompressServer::new(node)?;
     let p = core.params().clone();
     shell.log.info(&format!(
         "{} up: mode {}, {} /min, {:.1} mm, {} Hz, lookahead {} s",
@@ -105,11 +108,14 @@ async fn run(
             };
             let _ = set_mode.send_response(id, Wire(SetModeResponse { success, message }));
         }
+        compress.serve(now, &clock, &mut core);
         let step = core.step(now);
+        let goals = compress.goals.step(now, step.status.as_ref(), &mut core);
+        compress.publish(&goals);
         if let Some(sp) = &step.setpoint {
             let _ = setpoints.publish(messages::task_setpoint(sp, clock.stamp(sp.stamp)));
         }
-        for (level, text) in &step.events {
+        for (level, text) in step.events.iter().chain(&goals.events) {
             match level {
                 EventLevel::Info => log.info(text),
                 EventLevel::Warn => log.warn(text),

@@ -234,6 +234,46 @@ impl TrajectoryCore {
         self.driver.set_mode(self.t(now), name)
     }
 
+    /// The settings of one run (the `Compress` action's goal): a CPR mode, and a rate and
+    /// depth where given, from the next stroke, as `set_mode` and the parameters would set
+    /// them (the chest probe's verdict still bounds the depth). The node's parameters keep
+    /// their values. Err: nothing changed, and why.
+    pub fn run_settings(
+        &mut self,
+        now: f64,
+        mode: Option<&str>,
+        rate_per_min: Option<f64>,
+        depth: Option<f64>,
+    ) -> Result<(), String> {
+        let t = self.t(now);
+        let before_mode = self.driver.mode().name();
+        let settings = self.driver.settings();
+        let wanted = CompressionSettings {
+            rate_per_min: rate_per_min.unwrap_or(settings.rate_per_min),
+            depth: depth.unwrap_or(settings.depth),
+            ..settings
+        };
+        wanted.validate()?;
+        if let Some(name) = mode {
+            match Mode::parse(name) {
+                Some(Mode::Cpr(_)) => {}
+                _ => {
+                    return Err(format!(
+                        "mode '{name}': the Compress action runs continuous, 30:2 or 15:2"
+                    ))
+                }
+            }
+            self.driver.set_mode(t, name)?;
+        }
+        if wanted != settings {
+            if let Err(e) = self.driver.set_settings(wanted) {
+                let _ = self.driver.set_mode(t, before_mode);
+                return Err(e);
+            }
+        }
+        Ok(())
+    }
+
     fn rejected(&mut self, now: f64, why: &str) {
         self.teleop_rejections += 1;
         // At most one line a second: a flood of bad input must not starve the loop.

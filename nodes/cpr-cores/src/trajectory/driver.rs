@@ -237,6 +237,23 @@ impl Driver {
         self.mode
     }
 
+    /// True once `lock_start` has fixed the start position (until STOPPED ends the session).
+    pub fn start_locked(&self) -> bool {
+        self.machine.start_locked()
+    }
+
+    /// True when the platform is commanded to rest: no stroke, path, descent or retract under
+    /// way (after a stop: retracted, or holding where a retract was not possible).
+    pub fn at_rest(&self) -> bool {
+        if self.retract_pending {
+            return false;
+        }
+        match &self.motion {
+            Motion::Move(path) => self.last_time.is_some_and(|t| t >= path.end_time()),
+            _ => self.at_rest_position().is_some(),
+        }
+    }
+
     pub fn settings(&self) -> CompressionSettings {
         self.settings
     }

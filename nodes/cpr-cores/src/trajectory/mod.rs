@@ -14,6 +14,7 @@
 //! | [`jog`] | teleoperation: jerk-bounded velocity following, paths to targets inside the usable cylinder |
 //! | [`driver`] | the session: modes, phases, services, teleop, auto start |
 //! | [`core`] | the node's core around the driver: lookahead, loop-lost rule, status cadence, parameters |
+//! | [`action`] | the `Compress` action: one CPR run as a goal with feedback, result and cancel |
 //!
 //! Feasibility of positions, strokes and paths (joint limits, conditioning) is robot math:
 //! `cpr_model::feasibility`.
@@ -21,6 +22,7 @@
 //! Frame `cpr_base`, z up, SI units: compressing moves the platform DOWN (−z) from the start
 //! (contact) position and the recoil brings it back exactly to it.
 
+pub mod action;
 pub mod compression;
 pub mod core;
 pub mod driver;
@@ -33,6 +35,7 @@ pub mod profile;
 
 pub use self::core::{Setpoint, TrajectoryCore, TrajectoryParams, TrajectoryStep};
 pub use crate::vocabulary::{Mode, Phase, MODE_NAMES};
+pub use action::{ActionStep, CompressAction, ResultAnswer};
 pub use compression::{
     CompressionMode, CompressionPlan, CompressionSample, CompressionSettings, Segment,
 };

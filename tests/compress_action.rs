@@ -1,0 +1,131 @@
+//! The `Compress` action (`/cpr/compress`, `cpr_msgs/action/Compress`) from a client the
+//! project did not write: Eclipse Cyclone DDS's Python binding speaking the rcl action
+//! protocol (tests/support/cyclone_peer.py `compress`), against the whole simulated stack
+//! compressing on the simulated chest.
+//!
+//! One stack, three goals, as an orchestrator would send them:
+//! 1. five compressions at 110 /min and 50 mm, taking over the running session: SUCCEEDED
+//!    with five (or six: the stroke under way is finished) compressions near that rate and
+//!    depth, feedback meanwhile, the status list EXECUTING then SUCCEEDED;
+//! 2. a goal in STOPPED: accepted and ABORTED at once, the reason saying to reset;
+//! 3. after reset, adjust and lock_start (Trigger services), a goal of 100 compressions
+//!    canceled after 3 s: CANCELED, the cancel answered ERROR_NONE, the platform at rest.
+
+use cpr_integration_tests::{python_peer, ChildGuard, ControllerForm, NetNs, Stack};
+use serde_json::Value;
+use std::time::Duration;
+
+/// action_msgs/msg/GoalStatus.
+const EXECUTING: i64 = 2;
+const CANCELING: i64 = 3;
+const SUCCEEDED: i64 = 4;
+const CANCELED: i64 = 5;
+const ABORTED: i64 = 6;
+
+fn goal(ns: &NetNs, args: &[&str]) -> Value {
+    let mut c = python_peer(ns, "cyclone_peer.py");
+    c.arg("compress").args(args).args(["--timeout", "40"]);
+    let out = ChildGuard::spawn("cyclone_peer compress", c)
+        .wait_with_timeout(Duration::from_secs(50))
+        .expect("cyclone_peer.py compress finished");
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    serde_json::from_str(text.lines().last().unwrap_or("null")).unwrap_or_else(|e| {
+        panic!(
+            "cyclone_peer.py compress {args:?}: {e}: {text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+fn statuses(v: &Value) -> Vec<i64> {
+    v["statuses"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_i64).collect())
+        .unwrap_or_default()
+}
+
+#[test]
+fn an_outside_action_client_runs_refuses_and_cancels_cpr_runs() {
+    let mut stack = Stack::compressing("compress-action", ControllerForm::Separate);
+
+    // 1. Five compressions at 110 /min, 50 mm.
+    let five = goal(
+        &stack.ns,
+        &["--rate", "110", "--depth", "0.05", "--count", "5"],
+    );
+    eprintln!("goal 1 (5 compressions): {five}");
+    let result = &five["result"];
+    assert_eq!(five["accepted"], true, "{five}");
+    assert_eq!(result["status"], SUCCEEDED, "{five}");
+    assert_eq!(result["success"], true, "{five}");
+    assert_eq!(result["reason"], "completed", "{five}");
+    let done = result["compressions_done"].as_u64().unwrap_or(0);
+    assert!((5..=6).contains(&done), "{five}");
+    let rate = result["mean_rate_per_min"].as_f64().unwrap_or(0.0);
+    assert!((rate - 110.0).abs() < 6.0, "measured rate {rate}: {five}");
+    let depth = result["mean_depth_m"].as_f64().unwrap_or(0.0);
+    assert!(
+        (depth - 0.05).abs() < 0.006,
+        "measured depth {depth}: {five}"
+    );
+    // Feedback at 10 Hz over the run (about 3 s), counting up to the result's count.
+    assert!(five["feedback"].as_u64().unwrap_or(0) >= 10, "{five}");
+    assert!(
+        five["feedback_max_done"].as_u64().unwrap_or(0) >= 4,
+        "{five}"
+    );
+    let seen = statuses(&five);
+    assert!(
+        seen.contains(&EXECUTING) && seen.last() == Some(&SUCCEEDED),
+        "status list of the goal: {seen:?}"
+    );
+    let stopped = stack.wait_for_phase("STOPPED", 0, Duration::from_secs(10));
+    assert_eq!(stopped["phase"], "STOPPED");
+
+    // 2. STOPPED: refused with the reason.
+    let refused = goal(&stack.ns, &["--count", "5"]);
+    eprintln!("goal 2 (in STOPPED): {refused}");
+    assert_eq!(refused["accepted"], true, "{refused}");
+    assert_eq!(refused["result"]["status"], ABORTED, "{refused}");
+    let reason = refused["result"]["reason"].as_str().unwrap_or("");
+    assert!(
+        reason.starts_with("refused: ") && reason.contains("reset"),
+        "{refused}"
+    );
+
+    // 3. A new session by the services, then a goal canceled after 3 s.
+    for service in ["reset", "adjust", "lock_start"] {
+        let answer = stack.call(&format!("/cpr/{service}"), "std_srvs/srv/Trigger", None);
+        assert_eq!(answer["success"], true, "{service}: {answer}");
+    }
+    let canceled = goal(&stack.ns, &["--count", "100", "--cancel-after", "3"]);
+    eprintln!("goal 3 (canceled after 3 s): {canceled}");
+    assert_eq!(canceled["accepted"], true, "{canceled}");
+    assert_eq!(canceled["cancel"]["return_code"], 0, "{canceled}");
+    assert_eq!(canceled["cancel"]["goals_canceling"], 1, "{canceled}");
+    assert_eq!(canceled["result"]["status"], CANCELED, "{canceled}");
+    assert_eq!(canceled["result"]["reason"], "canceled", "{canceled}");
+    let done = canceled["result"]["compressions_done"]
+        .as_u64()
+        .unwrap_or(99);
+    assert!(done < 100, "{canceled}");
+    let seen = statuses(&canceled);
+    assert!(
+        seen.contains(&CANCELING) && seen.last() == Some(&CANCELED),
+        "status list of the goal: {seen:?}"
+    );
+    // The result comes once the platform is at rest: it stays where it is.
+    let before = stack.plant();
+    std::thread::sleep(Duration::from_millis(500));
+    let after = stack.plant();
+    assert!(
+        after.distance(before.position) < 0.5e-3,
+        "the platform moved {} m after the result",
+        after.distance(before.position)
+    );
+    let logs = stack.stop_and_collect_logs();
+    assert!(
+        logs.contains("Compress goal"),
+        "no goal in the logs:\n{logs}"
+    );
+}

@@ -235,11 +235,12 @@ impl CompressAction {
             ));
         }
         core.run_settings(now, mode, rate, depth)?;
-        let limits = match (goal.compressions, goal.duration_s) {
-            (0, d) if d == 0.0 => "until canceled".to_string(),
-            (0, d) => format!("for {d} s"),
-            (n, d) if d == 0.0 => format!("{n} compressions"),
-            (n, d) => format!("{n} compressions or {d} s"),
+        let (n, d) = (goal.compressions, goal.duration_s);
+        let limits = match (n > 0, d > 0.0) {
+            (false, false) => "until canceled".to_string(),
+            (false, true) => format!("for {d} s"),
+            (true, false) => format!("{n} compressions"),
+            (true, true) => format!("{n} compressions or {d} s"),
         };
         let s = core.driver().settings();
         let what = format!(

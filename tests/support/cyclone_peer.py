@@ -36,6 +36,10 @@ talks to our nodes with ROS 2 type and topic names.
                                                    # at once (answered when the goal ends),
                                                    # feedback and status read meanwhile, and
                                                    # cancel_goal S s after acceptance
+    cyclone_peer.py sim-time [--duration S]     # read /clock (rclcpp's ClockQoS) and
+                                                   # /cpr/joint_states for S s: the rate of
+                                                   # /clock per wall second, and each joint
+                                                   # state's stamp against the /clock of then
     cyclone_peer.py endpoints TOPIC [--timeout S]  # readers and writers of a DDS topic (e.g.
                                                    # rt/cpr/joint_states) from the DCPSPublication
                                                    # and DCPSSubscription builtin topics, with
@@ -73,7 +77,7 @@ from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
 from make_fixtures import (  # noqa: E402
-    Bool, Compress_FeedbackMessage, Compress_Goal, Compress_SendGoal_Request, CprStatus, GoalInfo,
+    Bool, Clock, Compress_FeedbackMessage, Compress_Goal, Compress_SendGoal_Request, CprStatus, GoalInfo,
     GoalStatusArray, Header, JointSetpoint, JointState, Log, Point, PointStamped, TaskSetpoint, Time,
     UUID, Vector3)
 
@@ -756,6 +760,40 @@ def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
     return 0 if (out["result"] is not None or not out["accepted"]) else 1
 
 
+def sim_time(duration_s):
+    """What a node with use_sim_time sees: /clock's rate against the wall clock, and the
+    joint states' stamps against /clock (lag = the /clock last received - the stamp)."""
+    dp = participant()
+    clocks = DataReader(dp, Topic(dp, "rt/clock", Clock), qos=best_effort(1))
+    states = DataReader(dp, Topic(dp, "rt/cpr/joint_states", JointState), qos=best_effort(10))
+    seconds = lambda t: t.sec + t.nanosec * 1e-9  # noqa: E731
+    first = last = None
+    count = 0
+    lags = []
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        for c in clocks.take(N=100):
+            now = (time.monotonic(), seconds(c.clock))
+            first = first or now
+            last = now
+            count += 1
+        for m in states.take(N=100):
+            if last is not None:
+                lags.append(last[1] - seconds(m.header.stamp))
+        time.sleep(0.0005)
+    rate = None
+    if first and last and last[0] > first[0]:
+        rate = (last[1] - first[1]) / (last[0] - first[0])
+    lags.sort()
+    out = {"clock_messages": count, "clock_rate": rate, "joint_states": len(lags),
+           "first_clock_s": first[1] if first else None,
+           "last_clock_s": last[1] if last else None,
+           "lag_s": {"min": lags[0], "median": lags[len(lags) // 2], "max": lags[-1]}
+           if lags else None}
+    print(json.dumps(out), flush=True)
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command", required=True)
@@ -798,6 +836,8 @@ def main():
     c.add_argument("--count", type=int, default=0)
     c.add_argument("--cancel-after", type=float)
     c.add_argument("--timeout", type=float, default=30.0)
+    st = sub.add_parser("sim-time")
+    st.add_argument("--duration", type=float, default=3.0)
     n = sub.add_parser("endpoints")
     n.add_argument("topic")
     n.add_argument("--timeout", type=float, default=10.0)
@@ -821,6 +861,8 @@ def main():
         goal = Compress_Goal(mode=args.mode, rate_per_min=args.rate, depth_m=args.depth,
                              duration_s=args.duration, compressions=args.count)
         return compress(goal, args.cancel_after, args.timeout)
+    if args.command == "sim-time":
+        return sim_time(args.duration)
     if args.command == "endpoints":
         return endpoints(args.topic, args.timeout)
     if args.command == "flood":

@@ -56,7 +56,7 @@ async fn run(
         p.torque_limit,
         p.load_compensation
     ));
-    let (log, clock) = (shell.log.clone(), shell.clock);
+    let (log, clock) = (shell.log.clone(), shell.clock.clone());
     let publish = |cycle: &ControlCycle| {
         let _ = efforts.publish(messages::effort_command(&cycle.torque));
         let _ = states.publish(messages::controller_state(cycle, clock.stamp(cycle.stamp)));

@@ -51,7 +51,7 @@ pub async fn serve(
         p.torque_limit,
         p.load_compensation
     ));
-    let (log, clock) = (shell.log.clone(), shell.clock);
+    let (log, clock) = (shell.log.clone(), shell.clock.clone());
     let (mut fault_log, mut reject_log) = (RateLimitedLog::default(), RateLimitedLog::default());
     let setpoint_stream = setpoints.async_stream();
     let reset_stream = reset.receive_request_stream();

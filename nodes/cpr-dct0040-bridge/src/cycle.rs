@@ -64,6 +64,7 @@ pub fn spawn(
     shared: Arc<Shared>,
     realtime_priority: i32,
     composed: Option<ComposedParts>,
+    stamps: NodeClock,
 ) -> std::io::Result<(std::thread::JoinHandle<()>, Vec<String>)> {
     let (tx, rx) = std::sync::mpsc::channel();
     let handle = std::thread::Builder::new()
@@ -77,7 +78,7 @@ pub fn spawn(
             }
             prefault_stack();
             let _ = tx.send(warnings);
-            let mut l = CycleLoop::new(config, shared);
+            let mut l = CycleLoop::new(config, shared).with_stamps(stamps);
             if let Some(parts) = composed {
                 l = l.with_controller(parts);
             }
@@ -196,6 +197,8 @@ pub struct CycleLoop<P: Port> {
     last_round_trip: Option<crate::stats::Percentiles>,
     last_period: Option<crate::stats::Percentiles>,
     composed: Option<ComposedIo>,
+    /// Stamps of the joint states.
+    stamps: NodeClock,
 }
 
 /// The controller in the serial thread (the composed form) and its slots.
@@ -324,7 +327,15 @@ impl<P: Port> CycleLoop<P> {
             last_round_trip: None,
             last_period: None,
             composed: None,
+            stamps: NodeClock::start(),
         }
+    }
+
+    /// The clock the joint states are stamped with (the node's: wall, or /clock with
+    /// `use_sim_time`).
+    pub fn with_stamps(mut self, clock: NodeClock) -> Self {
+        self.stamps = clock;
+        self
     }
 
     /// The composed form: the controller runs in this loop.
@@ -499,7 +510,7 @@ impl<P: Port> CycleLoop<P> {
                         c.state(sampled, arrived, &s);
                     }
                     *lock(&self.shared.state) = Some(StateSample {
-                        stamp: cpr_ros::time::wall_clock_at(sampled),
+                        stamp: self.stamps.system_time_at(sampled),
                         position: s.position,
                         velocity: s.velocity,
                         effort: s.effort,

@@ -60,7 +60,7 @@ async fn main() {
         parts = Some(ComposedParts {
             controller: ComposedController::new(ControllerCore::new(model, shell.params.clone())),
             shared: Arc::clone(&shared),
-            clock: shell.clock,
+            clock: shell.clock.clone(),
         });
         controller = Some((shell, shared));
     }
@@ -70,6 +70,7 @@ async fn main() {
         Arc::clone(&shared),
         config.realtime_priority,
         parts,
+        node.clock(),
     ) {
         Ok((handle, warnings)) => {
             for w in warnings {

@@ -192,7 +192,7 @@ fn the_composed_control_cycle_does_not_allocate() {
     let parts = ComposedParts {
         controller: ComposedController::new(core),
         shared: Arc::clone(&composed),
-        clock,
+        clock: clock.clone(),
     };
     let thread = {
         let shared = Arc::clone(&shared);

@@ -5,10 +5,14 @@
 //! not (`critical: false`: the recorder) is restarted with backoff while CPR goes on.
 //!
 //! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR [--foxglove PORT]]
-//! [--params F] [--controller separate|composed]` runs launch-scripts/sim.yaml (built in) on the
+//! [--params F] [--controller separate|composed] [--speed X] [--use-sim-time]` runs launch-scripts/sim.yaml (built in) on the
 //! simulated DCT0040; `cpr-launch FILE [--duration S] [--record DIR [--foxglove PORT]]
 //! [--controller separate|composed]` runs any launch file (`${record}` is DIR,
 //! `${foxglove_port}` PORT or 0: the recorder's live view for Foxglove).
+//!
+//! `--speed X` (the simulator's) and `--use-sim-time` set `${speed}` and `${use_sim_time}`
+//! (`true` for sim time, implied by a speed other than 1): the simulator publishes /clock and
+//! every node follows it.
 //!
 //! `--controller` (default `separate`) sets `${controller}` (the bridge's `controller`
 //! parameter) and `${controller_process}` (`true` for separate, empty for composed: the
@@ -68,10 +72,30 @@ enum Command {
         /// the bridge's serial thread, no DDS hop on the torque path).
         #[arg(long, default_value = "separate", value_parser = CONTROLLER_FORMS)]
         controller: String,
+        /// Simulated seconds per wall second (dct0040-sim --speed); other than 1 implies
+        /// --use-sim-time.
+        #[arg(long, value_name = "X", default_value_t = 1.0, value_parser = parse_speed)]
+        speed: f64,
+        /// The simulator publishes /clock and every node runs with use_sim_time:=true: node
+        /// time and stamps (the bag's too) are the simulation's.
+        #[arg(long)]
+        use_sim_time: bool,
     },
     /// Any launch file (YAML, see launch-scripts/README.md).
     #[command(external_subcommand)]
     File(Vec<String>),
+}
+
+/// The variables every launch file may use, with their values when no option sets them.
+/// `${record}` is empty unless `--record DIR` is given (it enables the recorder entry).
+fn default_variables(run_dir: &str) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("run_dir".to_string(), run_dir.to_string()),
+        ("record".to_string(), String::new()),
+        ("foxglove_port".to_string(), "0".to_string()),
+        ("speed".to_string(), "1".to_string()),
+        ("use_sim_time".to_string(), "false".to_string()),
+    ])
 }
 
 /// The values of `--controller`.
@@ -82,6 +106,17 @@ fn controller_variables(variables: &mut BTreeMap<String, String>, form: &str) {
     variables.insert("controller".into(), form.to_string());
     let process = if form == "separate" { "true" } else { "" };
     variables.insert("controller_process".into(), process.into());
+}
+
+fn parse_speed(text: &str) -> Result<f64, String> {
+    let x: f64 = text
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number"))?;
+    if x.is_finite() && x > 0.0 && x <= 1000.0 {
+        Ok(x)
+    } else {
+        Err(format!("'{text}': must be > 0 and <= 1000"))
+    }
 }
 
 fn parse_duration(text: &str) -> Result<Duration, String> {
@@ -119,12 +154,7 @@ fn main() {
     if let Err(e) = std::fs::create_dir_all(&run_dir) {
         bad_input(format!("cannot create {}: {e}", run_dir.display()));
     }
-    // `${record}` is empty unless `--record DIR` is given (it enables the recorder entry).
-    let mut variables = BTreeMap::from([
-        ("run_dir".to_string(), run_dir.display().to_string()),
-        ("record".to_string(), String::new()),
-        ("foxglove_port".to_string(), "0".to_string()),
-    ]);
+    let mut variables = default_variables(&run_dir.display().to_string());
     let (text, source, duration, params_path) = match cli.command {
         Command::Sim {
             mode,
@@ -133,8 +163,13 @@ fn main() {
             foxglove,
             params,
             controller,
+            speed,
+            use_sim_time,
         } => {
             controller_variables(&mut variables, &controller);
+            variables.insert("speed".into(), format!("{speed:?}"));
+            let sim_time = use_sim_time || speed != 1.0;
+            variables.insert("use_sim_time".into(), sim_time.to_string());
             if let Some(port) = foxglove {
                 if record.is_none() {
                     bad_input("--foxglove needs --record DIR (the recorder serves the live view)");
@@ -300,9 +335,12 @@ mod tests {
 
     /// launch-scripts/sim.yaml as `cpr-launch sim --controller FORM` reads it.
     fn sim_launch(form: &str) -> LaunchFile {
-        let mut variables: BTreeMap<String, String> = [
-            ("run_dir", "/tmp/run"),
-            ("record", ""),
+        sim_launch_with(form, &[])
+    }
+
+    fn sim_launch_with(form: &str, more: &[(&str, &str)]) -> LaunchFile {
+        let mut variables = default_variables("/tmp/run");
+        let sim: BTreeMap<String, String> = [
             ("params", "/tmp/run/sim.yaml"),
             ("trajectory_mode", "continuous"),
             ("auto_start", "true"),
@@ -313,6 +351,8 @@ mod tests {
         ]
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .into();
+        variables.extend(sim);
+        variables.extend(more.iter().map(|(k, v)| (k.to_string(), v.to_string())));
         controller_variables(&mut variables, form);
         LaunchFile::parse(SIM_LAUNCH, "launch-scripts/sim.yaml", &variables).unwrap()
     }
@@ -336,5 +376,33 @@ mod tests {
         // The controller's gains reach the composed controller with its node prefix.
         assert!(bridge(&composed).contains(&"cpr_controller:kp:=10000.0".to_string()));
         assert!(!composed.stop_order.contains(&"controller".to_string()));
+    }
+
+    #[test]
+    fn sim_time_reaches_every_node_and_the_simulator_publishes_clock() {
+        for (value, speed) in [("true", "0.5"), ("false", "1")] {
+            for form in CONTROLLER_FORMS {
+                let launch = sim_launch_with(form, &[("use_sim_time", value), ("speed", speed)]);
+                for node in &launch.nodes {
+                    if node.name == "dct0040-sim" {
+                        let at = |flag: &str| {
+                            node.args
+                                .iter()
+                                .position(|a| a == flag)
+                                .map(|i| &node.args[i + 1])
+                        };
+                        assert_eq!(at("--clock").map(String::as_str), Some(value));
+                        assert_eq!(at("--speed").map(String::as_str), Some(speed));
+                    } else {
+                        let want = format!("use_sim_time:={value}");
+                        assert!(node.args.contains(&want), "{}: {:?}", node.name, node.args);
+                    }
+                }
+                // The composed controller is a node of its own in the bridge's process.
+                let bridge = launch.nodes.iter().find(|n| n.name == "bridge").unwrap();
+                let composed = format!("cpr_controller:use_sim_time:={value}");
+                assert!(bridge.args.contains(&composed), "{:?}", bridge.args);
+            }
+        }
     }
 }

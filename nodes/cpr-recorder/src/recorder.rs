@@ -314,13 +314,20 @@ impl Recorder {
         let stats = Arc::clone(&self.stats);
         let commands = self.commands.clone();
         let live = self.live.clone();
+        // `use_sim_time`: the log time is /clock's at reception, as rosbag2 records with
+        // --use-sim-time; otherwise DDS's receive time.
+        let clock = node.clock();
+        let sim_clock = clock.sim_time().is_some().then_some(clock);
         tokio::task::spawn_local(async move {
             let stream = reader.as_async_stream();
             futures::pin_mut!(stream);
             while let Some(sample) = stream.next().await {
                 let Ok(change) = sample else { continue };
-                let log_time_ns = timestamp_ns(change.receive_instant)
-                    .unwrap_or_else(|| timestamp_ns(Timestamp::now()).unwrap_or(0));
+                let log_time_ns = match &sim_clock {
+                    Some(clock) => (clock.now() * 1e9) as u64,
+                    None => timestamp_ns(change.receive_instant)
+                        .unwrap_or_else(|| timestamp_ns(Timestamp::now()).unwrap_or(0)),
+                };
                 let publish_time_ns = change
                     .write_options
                     .source_timestamp()

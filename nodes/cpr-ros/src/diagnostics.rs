@@ -4,7 +4,6 @@
 use crate::node::{RosNode, StartupError};
 use crate::qos::TopicRole;
 use crate::qos_audit::Incompatibility;
-use crate::time;
 use cpr_msgs::diagnostic_msgs::DiagnosticArray;
 use cpr_msgs::std_msgs::Header;
 use ros2_client::Publisher;
@@ -18,6 +17,8 @@ pub use cpr_msgs::diagnostics::{Level, Status};
 pub struct Diagnostics {
     publisher: Publisher<DiagnosticArray>,
     node_name: String,
+    /// Stamps: the node's clock (ROS time, /clock with `use_sim_time`).
+    clock: crate::clock::NodeClock,
     incompatibilities: Arc<Mutex<Vec<Incompatibility>>>,
 }
 
@@ -51,6 +52,7 @@ impl Diagnostics {
         Ok(Diagnostics {
             publisher,
             node_name: node.identity.name.clone(),
+            clock: node.clock(),
             incompatibilities: node.incompatibility_slot(),
         })
     }
@@ -66,7 +68,7 @@ impl Diagnostics {
         let qos = qos_status(&found);
         DiagnosticArray {
             header: Header {
-                stamp: time::now(),
+                stamp: self.clock.stamp(self.clock.now()),
                 frame_id: String::new(),
             },
             status: statuses

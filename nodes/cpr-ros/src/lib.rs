@@ -23,7 +23,7 @@ pub mod shell;
 pub mod shutdown;
 pub mod time;
 
-pub use clock::NodeClock;
+pub use clock::{NodeClock, SimTime};
 pub use diagnostics::{Diagnostics, Level, Status};
 pub use environment::{DdsEnvironment, DiscoveryRange};
 pub use estop::{EstopInput, EstopSample, EstopVotes};

@@ -159,10 +159,19 @@ pub fn forward_dds_log(logger: &Logger) {
     }
 }
 
-/// What RustDDS logs at WARN that is not a problem of the node: a datagram longer than an
-/// Ethernet frame (discovery data, large diagnostics; the kernel fragments it, loopback
-/// carries 64 KiB).
-const BENIGN: &[&str] = &["Message size = "];
+/// What RustDDS logs at WARN that is not a problem of the node:
+/// - a datagram longer than an Ethernet frame (discovery data, large diagnostics; the kernel
+///   fragments it, loopback carries 64 KiB);
+/// - /clock seen with two types: ros2-client 0.12's spinner reads /clock as
+///   builtin_interfaces/Time in every node, while /clock is rosgraph_msgs/Clock (the
+///   simulator's, cpr-play's, every ROS 2 publisher's). The nodes' own /clock reader
+///   (`use_sim_time`) has the right type; the two types have the same CDR layout.
+fn benign(text: &str) -> bool {
+    text.contains("Message size = ")
+        || (text.contains("Inconsistent topic update")
+            && text.contains("rosgraph_msgs::msg::dds_::Clock_")
+            && text.contains("builtin_interfaces::msg::dds_::Time_"))
+}
 
 /// Set when the node shuts down: what the libraries log while their participant is being
 /// dropped (its tasks already gone) is the teardown, not a fault.
@@ -204,7 +213,7 @@ impl log::Log for DdsLogForwarder {
             return;
         }
         let text = format!("{}: {}", record.target(), record.args());
-        if BENIGN.iter().any(|b| text.contains(b)) {
+        if benign(&text) {
             return;
         }
         let repeats = {

@@ -1,15 +1,18 @@
 //! Starting a node the way `ros2 run` / `ros2 launch` expect: environment, `--ros-args`,
 //! parameter files, declared parameters with ROS 2 parameter services, named topics.
 
+use crate::clock::{NodeClock, SimTime};
 use crate::environment::{DdsEnvironment, EnvironmentError};
 use crate::logging::Logger;
 use crate::qos::{service_profile, RoleProfile, TopicRole};
 use crate::qos_audit::{self, Endpoint, EndpointKind, Incompatibility};
+use cpr_msgs::rosgraph_msgs::Clock;
 use cpr_msgs::{RosMessage, RosService};
 use cpr_params::{
     configure_node, NodeIdentity, ParamValue, ParameterDeclaration, ParameterStore, RosArgs,
     SetupError, UndeclaredPolicy,
 };
+use futures::StreamExt;
 use ros2_client::dds::rustdds::{DomainParticipant, QosPolicies};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server,
@@ -95,6 +98,8 @@ pub struct RosNode {
     changes: Option<mpsc::UnboundedReceiver<ParameterChange>>,
     logger: Logger,
     spinner: Option<std::thread::JoinHandle<()>>,
+    /// `use_sim_time`: the /clock the node's clocks follow.
+    sim_time: Option<Arc<SimTime>>,
     /// Every reader and writer this node created through [`RosNode::publisher`] and
     /// [`RosNode::subscription`], for the QoS audit.
     endpoints: Arc<Mutex<Vec<Endpoint>>>,
@@ -142,9 +147,13 @@ impl RosNode {
 
     /// The node's name, namespace and parameters from its command line (`--ros-args`).
     fn configure(
-        spec: NodeSpec,
+        mut spec: NodeSpec,
         argv: &[String],
     ) -> Result<cpr_params::ConfiguredNode, StartupError> {
+        if !spec.parameters.iter().any(|d| d.name == "use_sim_time") {
+            spec.parameters
+                .push(crate::param_services::use_sim_time_declaration());
+        }
         Ok(configure_node(
             argv,
             spec.default_name,
@@ -188,16 +197,38 @@ impl RosNode {
         .map_err(StartupError::Dds)?;
         let rosout = crate::rosout::publisher(&mut node)
             .map_err(|e| StartupError::Dds(format!("/rosout: {e:?}")))?;
+        let sim_time = match store.lock().ok().and_then(|s| s.get_bool("use_sim_time")) {
+            Some(true) => Some(SimTime::new()),
+            _ => None,
+        };
+        let clock_reader = match &sim_time {
+            Some(sim) => Some((clock_subscription(&mut node)?, Arc::clone(sim))),
+            None => None,
+        };
         let spinner = node
             .spinner()
             .map_err(|e| StartupError::Dds(format!("{e:?}")))?;
         let spinner_thread = std::thread::Builder::new()
             .name("ros-spinner".into())
             .spawn(move || {
-                // The parameter services stop with the spinner (RosNode::shutdown).
+                // The parameter services and the /clock reader stop with the spinner
+                // (RosNode::shutdown).
+                let follow_clock = async move {
+                    match clock_reader {
+                        Some((subscription, sim)) => {
+                            let mut clocks = Box::pin(subscription.async_stream());
+                            while let Some(m) = clocks.next().await {
+                                if let Ok((m, _)) = m {
+                                    sim.set(&m.clock);
+                                }
+                            }
+                        }
+                        None => futures::future::pending::<()>().await,
+                    }
+                };
                 futures::executor::block_on(futures::future::select(
                     Box::pin(spinner.spin()),
-                    Box::pin(services.serve()),
+                    futures::future::select(Box::pin(services.serve()), Box::pin(follow_clock)),
                 ));
             })
             .map_err(|e| StartupError::Dds(format!("spinner thread: {e}")))?;
@@ -217,6 +248,7 @@ impl RosNode {
         .map_err(|e| StartupError::Dds(format!("QoS audit thread: {e}")))?;
         Ok(RosNode {
             node,
+            sim_time,
             _context: context,
             identity: configured.identity,
             args: configured.args,
@@ -230,6 +262,14 @@ impl RosNode {
             audit_stop,
             audit: Some(audit),
         })
+    }
+
+    /// The node's clock: from now, or following /clock with `use_sim_time` true.
+    pub fn clock(&self) -> NodeClock {
+        match &self.sim_time {
+            Some(sim) => NodeClock::following(Arc::clone(sim)),
+            None => NodeClock::start(),
+        }
     }
 
     /// The node's logger (stderr and /rosout).
@@ -504,6 +544,18 @@ fn split_ros_name(ros_name: &str) -> (&str, &str) {
     let package = parts.next().unwrap_or_default();
     let kind = parts.next_back().unwrap_or_default();
     (package, kind)
+}
+
+/// The reader of `/clock` of a node with `use_sim_time`: best effort, keep last 1, as rclcpp's
+/// time source (`ClockQoS`).
+fn clock_subscription(node: &mut Node) -> Result<Subscription<Clock>, StartupError> {
+    let name = Name::parse("/clock").map_err(|e| StartupError::Name(format!("/clock: {e:?}")))?;
+    let qos = TopicRole::Sensor.profile();
+    let topic = node
+        .create_topic(&name, message_type_name(Clock::ROS_NAME), &qos)
+        .map_err(|e| StartupError::Dds(format!("topic /clock: {e:?}")))?;
+    node.create_subscription(&topic, Some(qos))
+        .map_err(|e| StartupError::Dds(format!("subscription /clock: {e:?}")))
 }
 
 /// ros2-client's type name for a ROS 2 message name.

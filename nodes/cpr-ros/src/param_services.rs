@@ -39,14 +39,14 @@ use ros2_client::{Name, Node, Publisher, QosProfile, Server, ServiceMapping, Ser
 use std::sync::{Arc, Mutex};
 use tokio::sync::mpsc;
 
-/// The parameter every ROS 2 node has. The nodes here stamp with wall-clock time and pace
-/// on the monotonic clock, so it is declared `false` and read-only: a request for simulated
-/// time is refused with a reason instead of being accepted and ignored.
+/// The parameter every ROS 2 node has: true, node time and stamps follow `/clock`
+/// ([`crate::clock`]). Set at start (read-only at run time: the clock a node's cores run on
+/// does not change under them).
 pub fn use_sim_time_declaration() -> ParameterDeclaration {
     ParameterDeclaration::new("use_sim_time", false)
         .description(
-            "simulated time (/clock) is not supported: stamps are wall-clock time, loops pace \
-             on the monotonic clock",
+            "node time and stamps follow /clock (rosgraph_msgs/Clock), 0 until the first; \
+             loops keep their rate in wall time",
         )
         .read_only()
 }

@@ -105,10 +105,10 @@ impl<P: Parameters> NodeShell<P> {
             .unwrap_or_else(|| mpsc::unbounded_channel().1);
         NodeShell {
             log: node.logger(),
+            clock: node.clock(),
             node,
             params,
             diagnostics,
-            clock: NodeClock::start(),
             program,
             changes,
         }

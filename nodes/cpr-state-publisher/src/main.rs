@@ -13,7 +13,7 @@ use cpr_description::Description;
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::String as StringMsg;
 use cpr_msgs::tf2_msgs::TFMessage;
-use cpr_ros::{shutdown_signal, time, NodeShell, RateLimitedLog, StartupError, TopicRole};
+use cpr_ros::{shutdown_signal, NodeShell, RateLimitedLog, StartupError, TopicRole};
 use futures::StreamExt;
 use std::time::Duration;
 
@@ -46,7 +46,10 @@ async fn run(
     let static_pub = node.publisher::<TFMessage>("/tf_static", TopicRole::Latched)?;
     let tf_pub = node.publisher::<TFMessage>("/tf", TopicRole::Transforms)?;
     let _ = description_pub.publish(StringMsg::new(core.description().urdf()));
-    let _ = static_pub.publish(static_tf_message(core.description(), time::now()));
+    let _ = static_pub.publish(static_tf_message(
+        core.description(),
+        shell.clock.stamp(shell.clock.now()),
+    ));
     shell.log.info(&format!(
         "{} up (/tf at {} Hz)",
         shell.node.fully_qualified_name(),

@@ -68,7 +68,7 @@ async fn run(
         p.depth_margin * 1e3,
         p.max_tracking_error * 1e3,
     ));
-    let (log, clock) = (shell.log.clone(), shell.clock);
+    let (log, clock) = (shell.log.clone(), shell.clock.clone());
     let mut votes = EstopVotes::default();
     let (js, cs, pos, st, diag) = (
         joint_states.async_stream(),

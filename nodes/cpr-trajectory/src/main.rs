@@ -73,7 +73,7 @@ async fn run(
         p.rate_hz,
         p.lookahead
     ));
-    let (log, clock) = (shell.log.clone(), shell.clock);
+    let (log, clock) = (shell.log.clone(), shell.clock.clone());
     let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / p.rate_hz));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let shutdown = shutdown_signal();

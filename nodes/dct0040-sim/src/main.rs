@@ -12,6 +12,8 @@ use dct0040_sim::server::{Server, ServerConfig};
 use dct0040_sim::{ChestModel, Device, DriveConfig, LockingMode, Mismatch, Plant, PlantConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::Arc;
 
 /// Node name whose parameters are read from --params.
 const NODE_NAME: &str = "/dct0040_sim";
@@ -41,6 +43,12 @@ struct Cli {
     /// Simulated seconds per wall second.
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     speed: f64,
+    /// Publish the simulated time on /clock (rosgraph_msgs/Clock, best effort, keep last 1 as rclcpp's ClockQoS) for nodes with use_sim_time; a DDS participant (node /dct0040_sim) in the ROS 2 environment of every node.
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_value_t = false, default_missing_value = "true", action = clap::ArgAction::Set)]
+    clock: bool,
+    /// How often /clock is published, per wall second (with --clock).
+    #[arg(long, value_name = "HZ", default_value_t = 1000.0)]
+    clock_hz: f64,
     /// Fault injection, e.g. drop=0.01,corrupt=0.001,latency=2ms,stall-for=300ms@5s,disconnect=500ms@3s (repeatable).
     #[arg(long, value_name = "SPEC")]
     fault: Vec<String>,
@@ -160,6 +168,12 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
     if !(cli.speed.is_finite() && cli.speed > 0.0 && cli.speed <= 1000.0) {
         return Err(format!("--speed {}: must be > 0 and <= 1000", cli.speed));
     }
+    if !(cli.clock_hz.is_finite() && cli.clock_hz >= 1.0 && cli.clock_hz <= 10_000.0) {
+        return Err(format!(
+            "--clock-hz {}: must be in [1, 10000] Hz",
+            cli.clock_hz
+        ));
+    }
     let mut faults = LineFaults::default();
     for spec in &cli.fault {
         faults
@@ -277,6 +291,78 @@ fn build(cli: &Cli) -> Result<(Server, Option<dct0040_sim::control::ControlSocke
     Ok((server, guard))
 }
 
+/// `--clock`: a thread publishing the plant's time on /clock at `hz` (wall), stopped and its
+/// DDS participant closed on drop.
+struct ClockPublisher {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ClockPublisher {
+    fn start(slot: Arc<AtomicI64>, hz: f64) -> Result<ClockPublisher, String> {
+        use cpr_msgs::rosgraph_msgs::Clock;
+        use cpr_ros::{DdsEnvironment, NodeSpec, RosNode, TopicRole};
+        let spec = NodeSpec {
+            default_name: "dct0040_sim",
+            default_namespace: "/",
+            parameters: Vec::new(),
+            undeclared: cpr_params::UndeclaredPolicy::IgnoreFromWildcardBlocks,
+        };
+        let environment = DdsEnvironment::from_process().map_err(|e| e.to_string())?;
+        let mut node = RosNode::start_with(spec, &["dct0040-sim".to_string()], environment)
+            .map_err(|e| e.to_string())?;
+        // rclcpp::ClockQoS: best effort, volatile, keep last 1 = TopicRole::Sensor.
+        let publisher = node
+            .publisher::<Clock>("/clock", TopicRole::Sensor)
+            .map_err(|e| e.to_string())?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let stopping = Arc::clone(&stop);
+        let period = std::time::Duration::from_secs_f64(1.0 / hz);
+        let thread = std::thread::Builder::new()
+            .name("clock".into())
+            .spawn(move || {
+                let mut last = -1;
+                let mut next = std::time::Instant::now();
+                while !stopping.load(Ordering::Acquire) {
+                    let nanos = slot.load(Ordering::Acquire);
+                    if nanos != last {
+                        last = nanos;
+                        let clock = Clock {
+                            clock: cpr_msgs::builtin_interfaces::Time::new(
+                                (nanos / 1_000_000_000) as i32,
+                                (nanos % 1_000_000_000) as u32,
+                            ),
+                        };
+                        let _ = publisher.publish(clock);
+                    }
+                    next += period;
+                    let now = std::time::Instant::now();
+                    if next > now {
+                        std::thread::sleep(next - now);
+                    } else {
+                        next = now;
+                    }
+                }
+                drop(publisher);
+                node.shutdown();
+            })
+            .map_err(|e| format!("clock thread: {e}"))?;
+        Ok(ClockPublisher {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for ClockPublisher {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -293,6 +379,16 @@ fn main() -> ExitCode {
     let (mut server, _control) = match build(&cli) {
         Ok(s) => s,
         Err(e) => return fail(e),
+    };
+    let _clock = if cli.clock {
+        let slot = Arc::new(AtomicI64::new(0));
+        server.publish_time_to(Arc::clone(&slot));
+        match ClockPublisher::start(slot, cli.clock_hz) {
+            Ok(p) => Some(p),
+            Err(e) => return fail(format!("--clock: {e}")),
+        }
+    } else {
+        None
     };
     eprintln!(
         "dct0040-sim: link {} -> pty, address {}, {} baud, speed {}",

@@ -21,7 +21,9 @@ use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::os::fd::AsRawFd;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::mpsc::Receiver;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Most simulated time integrated per loop turn, s.
@@ -86,6 +88,8 @@ pub struct Server {
     slip_s: f64,
     control: Option<Receiver<ControlRequest>>,
     quit: bool,
+    /// The plant's time (ns), for the /clock publisher of `--clock`.
+    time_out: Option<Arc<AtomicI64>>,
 }
 
 impl Server {
@@ -111,10 +115,16 @@ impl Server {
             slip_s: 0.0,
             control: None,
             quit: false,
+            time_out: None,
         };
         s.connect()?;
         s.start = Instant::now();
         Ok(s)
+    }
+
+    /// Keep `slot` at the plant's simulated time (ns) after every advance.
+    pub fn publish_time_to(&mut self, slot: Arc<AtomicI64>) {
+        self.time_out = Some(slot);
     }
 
     /// Serve control-socket requests from this channel.
@@ -187,6 +197,9 @@ impl Server {
             self.link_schedule(now)?;
             self.process_requests(now);
             self.device.advance_to(now);
+            if let Some(slot) = &self.time_out {
+                slot.store((self.device.time() * 1e9) as i64, Ordering::Release);
+            }
             self.write_replies(now);
             self.serve_control();
 

@@ -7,7 +7,7 @@
 //! `cpr-launch sim [--mode cpr|paper-trajectory|idle] [--duration S] [--record DIR [--foxglove PORT]]
 //! [--params F] [--controller separate|composed] [--speed X] [--use-sim-time]` runs launch-scripts/sim.yaml (built in) on the
 //! simulated DCT0040; `cpr-launch FILE [--duration S] [--record DIR [--foxglove PORT]]
-//! [--controller separate|composed]` runs any launch file (`${record}` is DIR,
+//! [--controller separate|composed] [--speed X] [--use-sim-time]` runs any launch file (`${record}` is DIR,
 //! `${foxglove_port}` PORT or 0: the recorder's live view for Foxglove).
 //!
 //! `--speed X` (the simulator's) and `--use-sim-time` set `${speed}` and `${use_sim_time}`
@@ -248,6 +248,20 @@ fn main() {
                             parse_duration(&value)
                                 .unwrap_or_else(|e| bad_input(format!("--duration {e}"))),
                         );
+                    }
+                    "--speed" => {
+                        let value = iter
+                            .next()
+                            .unwrap_or_else(|| bad_input("--speed needs a value"));
+                        let speed = parse_speed(&value)
+                            .unwrap_or_else(|e| bad_input(format!("--speed {e}")));
+                        variables.insert("speed".into(), format!("{speed:?}"));
+                        if speed != 1.0 {
+                            variables.insert("use_sim_time".into(), "true".into());
+                        }
+                    }
+                    "--use-sim-time" => {
+                        variables.insert("use_sim_time".into(), "true".into());
                     }
                     "--record" => {
                         let value = iter

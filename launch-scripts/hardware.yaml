@@ -15,9 +15,13 @@ nodes:
     args: [--ros-args, -p, "output:=${record}", -p, "append:=true", -p, "foxglove_port:=${foxglove_port}"]
     ready: {log: " up", timeout: 15}
     stop_timeout: 10
+  # A managed node (lifecycle): started unconfigured (managed:=true); once it is up the
+  # launcher configures (port, drive watchdog) and activates it (drive enabled) before the
+  # next node starts, and deactivates it (zero torque, disabled) before its stop signal.
   - name: bridge
     executable: cpr-dct0040-bridge
-    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0", -p, "controller:=${controller}", -p, "lock_memory:=true"]
+    args: [--ros-args, --params-file, "${launch_dir}/../params/hardware.yaml", -p, "port:=/dev/ttyUSB0", -p, "managed:=true", -p, "controller:=${controller}", -p, "lock_memory:=true"]
+    lifecycle: /cpr/cpr_dct0040_bridge
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
   # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,

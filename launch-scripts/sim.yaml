@@ -26,9 +26,13 @@ nodes:
   # controller:=composed runs the controller in the bridge's serial thread (no DDS hop on the
   # torque path) and serves /cpr/cpr_controller from this process; its gains then come with
   # the node prefix (unprefixed -p are the bridge's; ignored by the bridge in separate form).
+  # A managed node (lifecycle): started unconfigured (managed:=true); once it is up the
+  # launcher configures (port, drive watchdog) and activates it (drive enabled) before the
+  # next node starts, and deactivates it (zero torque, disabled) before its stop signal.
   - name: bridge
     executable: cpr-dct0040-bridge
-    args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040", -p, "controller:=${controller}", -p, "cpr_controller:kp:=${kp}", -p, "cpr_controller:kd:=${kd}"]
+    args: [--ros-args, --params-file, "${params}", -p, "port:=${run_dir}/dct0040", -p, "managed:=true", -p, "controller:=${controller}", -p, "cpr_controller:kp:=${kp}", -p, "cpr_controller:kd:=${kd}"]
+    lifecycle: /cpr/cpr_dct0040_bridge
     ready: {log: " up", timeout: 15}
     realtime_priority: 20
   # URDF on /robot_description, /tf_static, and /tf from the joint states (for RViz2,

@@ -28,6 +28,12 @@ talks to our nodes with ROS 2 type and topic names.
     cyclone_peer.py rosout [--duration S] [--node LOGGER]
                                                    # join /rosout with rcl's QoS, print what
                                                    # arrives in S s and the QoS of its writers
+    cyclone_peer.py lifecycle NODE [--transition ID ...] [--get] [--available] [--graph]
+                                                   # lifecycle_msgs ChangeState (each ID in turn),
+                                                   # GetState, GetAvailableTransitions and
+                                                   # GetTransitionGraph of NODE (/ns/name), with
+                                                   # the TransitionEvents seen on
+                                                   # NODE/transition_event meanwhile
     cyclone_peer.py endpoints TOPIC [--timeout S]  # readers and writers of a DDS topic (e.g.
                                                    # rt/cpr/joint_states) from the DCPSPublication
                                                    # and DCPSSubscription builtin topics, with
@@ -523,6 +529,138 @@ def params(node, describe, get, types, list_all, assignments, timeout_s):
     return 0 if out["ok"] else 1
 
 
+@dataclass
+@annotate.final
+class LifecycleState(IdlStruct, typename="lifecycle_msgs::msg::dds_::State_"):
+    id: uint8
+    label: str
+
+
+@dataclass
+@annotate.final
+class LifecycleTransition(IdlStruct, typename="lifecycle_msgs::msg::dds_::Transition_"):
+    id: uint8
+    label: str
+
+
+@dataclass
+@annotate.final
+class TransitionDescription(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionDescription_"):
+    transition: LifecycleTransition
+    start_state: LifecycleState
+    goal_state: LifecycleState
+
+
+@dataclass
+@annotate.final
+class TransitionEvent(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionEvent_"):
+    timestamp: uint64
+    transition: LifecycleTransition
+    start_state: LifecycleState
+    goal_state: LifecycleState
+
+
+@dataclass
+@annotate.final
+class ChangeState_Request(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
+    transition: LifecycleTransition
+
+
+@dataclass
+@annotate.final
+class ChangeState_Response(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
+    success: bool
+
+
+@dataclass
+@annotate.final
+class GetState_Request(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+@annotate.final
+class GetState_Response(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
+    current_state: LifecycleState
+
+
+@dataclass
+@annotate.final
+class GetAvailableTransitions_Request(IdlStruct,
+                                      typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+@annotate.final
+class GetAvailableTransitions_Response(IdlStruct,
+                                       typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Response_"):
+    available_transitions: sequence[TransitionDescription]
+
+
+def lifecycle_json(x):
+    return [x.id, x.label]
+
+
+def lifecycle(node, transitions, get, available, graph, timeout_s):
+    """Calls NODE's lifecycle services as rclcpp_lifecycle serves them, one ChangeState per
+    transition id in order, and collects NODE/transition_event (reliable, volatile, keep last
+    10: rcl_lifecycle's publisher) from before the first call to 0.5 s after the last."""
+    dp = participant()
+    out = {"ok": True, "results": [], "events": []}
+    events = DataReader(dp, Topic(dp, f"rt{node}/transition_event", TransitionEvent),
+                        qos=reliable(depth=100))
+    deadline = time.monotonic() + timeout_s
+    while events.get_subscription_matched_status().current_count < 1:
+        if time.monotonic() > deadline:
+            out["ok"] = False
+            out["error"] = "no transition_event writer matched"
+            break
+        time.sleep(0.01)
+
+    def drain():
+        for e in events.take(N=100):
+            out["events"].append({"transition": lifecycle_json(e.transition),
+                                  "start": lifecycle_json(e.start_state),
+                                  "goal": lifecycle_json(e.goal_state),
+                                  "timestamp": e.timestamp})
+
+    for tid in transitions:
+        reply = call_service(dp, f"{node}/change_state", ChangeState_Request, ChangeState_Response,
+                             ChangeState_Request(transition=LifecycleTransition(id=tid, label="")),
+                             timeout_s)
+        out["results"].append({"id": tid, "success": None if reply is None else reply.success})
+        if reply is None:
+            out["ok"] = False
+        drain()
+    if get:
+        reply = call_service(dp, f"{node}/get_state", GetState_Request, GetState_Response,
+                             GetState_Request(structure_needs_at_least_one_member=0), timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out["state"] = lifecycle_json(reply.current_state)
+    for wanted, service in [(available, "get_available_transitions"), (graph, "get_transition_graph")]:
+        if not wanted:
+            continue
+        reply = call_service(dp, f"{node}/{service}", GetAvailableTransitions_Request,
+                             GetAvailableTransitions_Response,
+                             GetAvailableTransitions_Request(structure_needs_at_least_one_member=0),
+                             timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out[service] = [{"transition": lifecycle_json(d.transition), "start": lifecycle_json(d.start_state),
+                             "goal": lifecycle_json(d.goal_state)} for d in reply.available_transitions]
+    if transitions:
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            drain()
+            time.sleep(0.02)
+    print(json.dumps(out), flush=True)
+    return 0 if out["ok"] else 1
+
+
 def rosout_qos():
     """rcl's rcl_qos_profile_rosout_default (Jazzy): reliable, transient local, keep last 1000,
     lifespan 10 s."""
@@ -629,6 +767,13 @@ def main():
     r = sub.add_parser("rosout")
     r.add_argument("--duration", type=float, default=3.0)
     r.add_argument("--node", default="")
+    lc = sub.add_parser("lifecycle")
+    lc.add_argument("node")
+    lc.add_argument("--transition", nargs="+", type=int, default=[])
+    lc.add_argument("--get", action="store_true")
+    lc.add_argument("--available", action="store_true")
+    lc.add_argument("--graph", action="store_true")
+    lc.add_argument("--timeout", type=float, default=10.0)
     n = sub.add_parser("endpoints")
     n.add_argument("topic")
     n.add_argument("--timeout", type=float, default=10.0)
@@ -648,6 +793,10 @@ def main():
                       args.timeout)
     if args.command == "rosout":
         return rosout(args.duration, args.node)
+    if args.command == "lifecycle":
+        if any(not 0 <= t <= 255 for t in args.transition):
+            parser.error("a transition id is 0..255 (lifecycle_msgs/msg/Transition)")
+        return lifecycle(args.node, args.transition, args.get, args.available, args.graph, args.timeout)
     if args.command == "endpoints":
         return endpoints(args.topic, args.timeout)
     if args.command == "flood":

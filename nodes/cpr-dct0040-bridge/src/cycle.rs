@@ -196,6 +196,12 @@ pub struct CycleLoop<P: Port> {
     last_round_trip: Option<crate::stats::Percentiles>,
     last_period: Option<crate::stats::Percentiles>,
     composed: Option<ComposedIo>,
+    /// Whether the lifecycle wanted the port open in the last cycle.
+    port_was_wanted: bool,
+    /// The torque generation of the last torque-free cycle that went out.
+    torque_generation_sent: u64,
+    /// The port was closed by the lifecycle (cleanup, shutdown), not lost.
+    closed_on_demand: bool,
 }
 
 /// The controller in the serial thread (the composed form) and its slots.
@@ -324,6 +330,9 @@ impl<P: Port> CycleLoop<P> {
             last_round_trip: None,
             last_period: None,
             composed: None,
+            port_was_wanted: false,
+            torque_generation_sent: 0,
+            closed_on_demand: false,
         }
     }
 
@@ -357,8 +366,18 @@ impl<P: Port> CycleLoop<P> {
             if let Some(c) = self.composed.as_mut() {
                 c.begin(start, &self.shared.control);
             }
+            let wanted = self.shared.control.port_wanted.load(Ordering::Acquire);
+            if wanted && !self.port_was_wanted {
+                // Opened on demand (lifecycle configure): at once, not after a backoff.
+                self.next_connect = start;
+                self.backoff.reset();
+            }
+            self.port_was_wanted = wanted;
+            if !wanted && self.port.is_some() {
+                self.close();
+            }
             if self.port.is_none() {
-                if start >= self.next_connect {
+                if wanted && start >= self.next_connect {
                     self.connect(&mut open);
                 }
                 if let Some(c) = self.composed.as_mut() {
@@ -389,9 +408,11 @@ impl<P: Port> CycleLoop<P> {
         match open(&self.config) {
             Ok(port) => {
                 self.port = Some(port);
-                if self.ever_connected {
+                // An opening after the lifecycle closed the port is no reconnect.
+                if self.ever_connected && !self.closed_on_demand {
                     self.reconnects += 1;
                 }
+                self.closed_on_demand = false;
                 self.ever_connected = true;
                 self.session.connected();
                 self.backoff.reset();
@@ -447,9 +468,21 @@ impl<P: Port> CycleLoop<P> {
                 }
             }
         };
+        // The lifecycle's demand: no torque unless active, no enable unless activating or
+        // active (the e-stop acts as ever, through `estop`).
+        let command = if control.torque_allowed.load(Ordering::Acquire) {
+            command
+        } else {
+            CommandInput {
+                torques: [0.0; AXES],
+                received_at: Some(self.secs(now)),
+                rejected: false,
+            }
+        };
         CycleInputs {
             now: self.secs(now),
-            enable_wanted: control.enable_requested.load(Ordering::Acquire),
+            enable_wanted: control.enable_requested.load(Ordering::Acquire)
+                && control.lifecycle_enable.load(Ordering::Acquire),
             estop: control.estop(),
             reset_generation: control.reset_generation.load(Ordering::Acquire),
             command,
@@ -471,6 +504,9 @@ impl<P: Port> CycleLoop<P> {
                 return;
             }
         }
+        // Read before the inputs: a withdrawal of torque after this read is not claimed.
+        let generation = self.shared.control.torque_generation.load(Ordering::Acquire);
+        let torque_free = !self.shared.control.torque_allowed.load(Ordering::Acquire);
         let inputs = self.inputs(start);
         let choice = self.session.choose(&inputs);
         if choice.stale_began {
@@ -480,7 +516,11 @@ impl<P: Port> CycleLoop<P> {
             return;
         };
         let sent = Instant::now();
-        match self.exchanger.exchange(port, &choice.request) {
+        let result = self.exchanger.exchange(port, &choice.request);
+        if torque_free && choice.commanded == [0.0; AXES] && !matches!(result, Err(ExchangeError::Link(_))) {
+            self.torque_generation_sent = generation;
+        }
+        match result {
             Ok((reply, arrived)) => {
                 let us = arrived.duration_since(sent).as_micros();
                 self.round_trip
@@ -589,6 +629,7 @@ impl<P: Port> CycleLoop<P> {
             r.drive_status = k.drive_status.map(|s| s.bits());
             r.estop_reaction_cycles = k.estop_reaction_cycles;
             r.state_rate_hz = self.state_rate_hz;
+            r.torque_generation_sent = self.torque_generation_sent;
             if let Some(p) = self.last_round_trip {
                 r.round_trip = p;
             }
@@ -605,18 +646,42 @@ impl<P: Port> CycleLoop<P> {
         }
     }
 
-    /// On exit: zero torque and disable the drive (best effort), so that stopping the bridge
-    /// does not wait for the drive watchdog.
-    fn shutdown(&mut self) {
+    /// Zero torque and disable the drive (best effort), so that neither closing the port
+    /// nor stopping the bridge waits for the drive watchdog.
+    fn zero_and_disable(&mut self) {
+        // A drive known to be disabled refuses SetTorques (a Nack): only Disable then.
+        let disabled = self
+            .session
+            .counters()
+            .drive_status
+            .is_some_and(|s| !s.contains(dct0040_protocol::StatusBits::ENABLED));
         if let Some(port) = self.port.as_mut() {
-            let _ = self.exchanger.exchange(
-                port,
-                &Request::SetTorques {
-                    torques_nm: [0.0; AXES],
-                },
-            );
+            if !disabled {
+                let _ = self.exchanger.exchange(
+                    port,
+                    &Request::SetTorques {
+                        torques_nm: [0.0; AXES],
+                    },
+                );
+            }
             let _ = self.exchanger.exchange(port, &Request::Disable);
         }
+    }
+
+    /// The lifecycle closes the port (cleanup, shutdown): zero torque, disable, close.
+    fn close(&mut self) {
+        self.zero_and_disable();
+        self.torque_generation_sent = self.shared.control.torque_generation.load(Ordering::Acquire);
+        self.port = None;
+        self.closed_on_demand = true;
+        self.session.disconnected();
+        *lock(&self.shared.last_error) = String::new();
+        self.publish_report(true);
+    }
+
+    /// On exit: zero torque and disable the drive.
+    fn shutdown(&mut self) {
+        self.zero_and_disable();
         self.publish_report(true);
     }
 }

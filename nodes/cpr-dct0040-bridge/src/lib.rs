@@ -19,11 +19,14 @@
 //!   their validation.
 //! - [`log_gate`]: which diagnostic level changes reach the log.
 //! - [`node`]: the DDS side (topics, `~/enable`, /diagnostics).
+//! - [`lifecycle_node`]: the managed-node services and `~/transition_event`
+//!   (`cpr_cores::bridge::lifecycle`: the state machine and what each transition asks).
 
 pub mod backoff;
 pub mod composed;
 pub mod controller_node;
 pub mod cycle;
+pub mod lifecycle_node;
 pub mod link;
 pub mod log_gate;
 pub mod node;

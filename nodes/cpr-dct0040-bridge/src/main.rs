@@ -64,7 +64,13 @@ async fn main() {
         });
         controller = Some((shell, shared));
     }
-    let shared = Arc::new(Shared::new(config.torque_limit, config.auto_enable));
+    // Managed: unconfigured until a lifecycle manager configures it (port closed, nothing
+    // commanded); otherwise active from the start.
+    let shared = Arc::new(if config.managed {
+        Shared::unconfigured(config.torque_limit)
+    } else {
+        Shared::new(config.torque_limit, config.auto_enable)
+    });
     let io = match cycle::spawn(
         config.clone(),
         Arc::clone(&shared),

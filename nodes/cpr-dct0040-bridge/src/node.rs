@@ -5,7 +5,9 @@
 //! serial thread.
 
 use crate::config::{BridgeConfig, ControllerForm};
+use crate::lifecycle_node::{self, LifecycleEndpoints, LifecycleShell};
 use crate::log_gate::LevelLogGate;
+use cpr_cores::bridge::lifecycle::State as LifecycleState;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::session::report::{waiting_for_drive, CommandEnd};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
@@ -77,13 +79,22 @@ pub async fn run(
     let estop = EstopInput::new(node, "estop")?;
     let mut estop_votes = EstopVotes::default();
     let enable = node.service::<SetBool>("~/enable")?;
+    let lifecycle_endpoints = LifecycleEndpoints::new(node)?;
+    let mut lifecycle = LifecycleShell::start(
+        config.managed,
+        config.transition_timeout,
+        &shared,
+        &lifecycle_endpoints,
+        node.logger(),
+    );
     let diagnostics = Diagnostics::new(node)?;
     let mut changes = node
         .take_parameter_changes()
         .ok_or_else(|| StartupError::Dds("parameter changes already taken".into()))?;
     log.info(&format!(
-        "{} up: port {} at {} baud, {} Hz, torque limit {} N m, drive watchdog {} ms, auto_enable {}, controller {}",
+        "{} up ({}): port {} at {} baud, {} Hz, torque limit {} N m, drive watchdog {} ms, auto_enable {}, controller {}",
         node.fully_qualified_name(),
+        if config.managed { "managed, unconfigured: waiting for change_state" } else { "active" },
         config.port.display(),
         config.baud_rate,
         config.rate_hz,
@@ -103,6 +114,18 @@ pub async fn run(
     tokio::pin!(estop_stream);
     let enable_stream = enable.receive_request_stream();
     tokio::pin!(enable_stream);
+    let change_stream = lifecycle_endpoints.change_state.receive_request_stream();
+    tokio::pin!(change_stream);
+    let get_state_stream = lifecycle_endpoints.get_state.receive_request_stream();
+    tokio::pin!(get_state_stream);
+    let states_stream = lifecycle_endpoints.get_available_states.receive_request_stream();
+    tokio::pin!(states_stream);
+    let transitions_stream = lifecycle_endpoints
+        .get_available_transitions
+        .receive_request_stream();
+    tokio::pin!(transitions_stream);
+    let graph_stream = lifecycle_endpoints.get_transition_graph.receive_request_stream();
+    tokio::pin!(graph_stream);
     tokio::pin!(shutdown);
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
     let mut poll_tick = tokio::time::interval(Duration::from_millis(10));
@@ -158,7 +181,12 @@ pub async fn run(
             }
             Some(request) = enable_stream.next() => {
                 if let Ok((id, Wire(req))) = request {
-                    if req.data && control.estop_active.load(Ordering::Acquire) {
+                    if req.data && lifecycle.state() != LifecycleState::Active {
+                        let _ = enable.send_response(id, Wire(SetBoolResponse {
+                            success: false,
+                            message: format!("lifecycle state {}: activate first (change_state activate)", lifecycle.state().label()),
+                        }));
+                    } else if req.data && control.estop_active.load(Ordering::Acquire) {
                         let _ = enable.send_response(id, Wire(SetBoolResponse {
                             success: false,
                             message: "e-stop active: publish false on estop first".into(),
@@ -174,7 +202,39 @@ pub async fn run(
                     }
                 }
             }
+            Some(request) = change_stream.next() => {
+                if let Ok((id, Wire(req))) = request {
+                    lifecycle.change_state(id, &req, &shared, &lifecycle_endpoints);
+                    lifecycle.poll(&shared, &lifecycle_endpoints);
+                    event_due = true;
+                }
+            }
+            Some(request) = get_state_stream.next() => {
+                if let Ok((id, _)) = request {
+                    let _ = lifecycle_endpoints.get_state.send_response(id, Wire(lifecycle_node::get_state(lifecycle.state())));
+                }
+            }
+            Some(request) = states_stream.next() => {
+                if let Ok((id, _)) = request {
+                    let _ = lifecycle_endpoints.get_available_states.send_response(id, Wire(lifecycle_node::available_states()));
+                }
+            }
+            Some(request) = transitions_stream.next() => {
+                if let Ok((id, _)) = request {
+                    let _ = lifecycle_endpoints.get_available_transitions.send_response(id, Wire(lifecycle_node::available_transitions(lifecycle.state())));
+                }
+            }
+            Some(request) = graph_stream.next() => {
+                if let Ok((id, _)) = request {
+                    let _ = lifecycle_endpoints.get_transition_graph.send_response(id, Wire(lifecycle_node::transition_graph()));
+                }
+            }
             _ = poll_tick.tick() => {
+                let before = lifecycle.state();
+                lifecycle.poll(&shared, &lifecycle_endpoints);
+                if lifecycle.state() != before {
+                    event_due = true;
+                }
                 if !pending.is_empty() {
                     let report = *lock(&shared.report);
                     let enabled = report.drive_status.map(|s| StatusBits(s).contains(StatusBits::ENABLED));
@@ -306,6 +366,8 @@ struct Reporter {
     /// and whether it has been logged. Reported as OK on /diagnostics.
     info: [Option<String>; 3],
     info_logged: [bool; 3],
+    /// The lifecycle wanted the port open at the last report.
+    port_was_wanted: bool,
 }
 
 impl Reporter {
@@ -320,6 +382,7 @@ impl Reporter {
             started: Instant::now(),
             info: [None, None, None],
             info_logged: [false; 3],
+            port_was_wanted: true,
         }
     }
 
@@ -337,6 +400,12 @@ impl Reporter {
         let new_framing = r.framing_errors.saturating_sub(p.framing_errors);
         // Start-up: a drive (or simulator) that has not answered yet is coming up, for
         // `startup_grace`; one that answered and then went silent is a fault at once.
+        // The start-up grace counts from the port's opening on demand (lifecycle configure).
+        let wanted_now = control.port_wanted.load(Ordering::Acquire);
+        if wanted_now && !self.port_was_wanted {
+            self.started = Instant::now();
+        }
+        self.port_was_wanted = wanted_now;
         let waiting = waiting_for_drive(
             self.started.elapsed().as_secs_f64(),
             self.config.startup_grace.as_secs_f64(),
@@ -348,7 +417,18 @@ impl Reporter {
             self.config.startup_grace.as_secs_f64()
         );
         let mut info: [Option<String>; 3] = [None, None, None];
-        let (level, message) = if waiting && (!r.connected || r.drive_status.is_none()) {
+        let state = control.lifecycle_state();
+        let port_wanted = control.port_wanted.load(Ordering::Acquire);
+        let (level, message) = if !port_wanted && !r.connected {
+            (
+                Level::Ok,
+                format!(
+                    "{} closed (lifecycle state {})",
+                    self.config.port.display(),
+                    state.label()
+                ),
+            )
+        } else if waiting && (!r.connected || r.drive_status.is_none()) {
             let why = if r.connected {
                 "no reply yet".to_string()
             } else {
@@ -438,6 +518,11 @@ impl Reporter {
                 Level::Error,
                 format!("{new_rejected} effort commands rejected ({why}): zero torque"),
             )
+        } else if !control.torque_allowed.load(Ordering::Acquire) {
+            (
+                Level::Ok,
+                format!("lifecycle state {}: zero torque", state.label()),
+            )
         } else if (stale_now && CommandEnd::of(slot.torques, slot.rejected) == CommandEnd::Lost)
             || new_lost > 0
         {
@@ -523,6 +608,11 @@ impl Reporter {
                 Level::Error,
                 format!("drive fault: {}", drive_summary(&r, &last_error)),
             )
+        } else if !control.lifecycle_enable.load(Ordering::Acquire) {
+            (
+                Level::Ok,
+                format!("disabled (lifecycle state {})", state.label()),
+            )
         } else if requested && !enabled && waiting {
             let text = format!("{grace_text}: {}", drive_summary(&r, &last_error));
             info[2] = Some(text.clone());
@@ -542,6 +632,7 @@ impl Reporter {
             .value("enable_requested", requested)
             .value("estop", estop_active)
             .value("estop_latched", estop_latched)
+            .value("lifecycle_state", state.label())
             .value(
                 "status_bits",
                 status

@@ -4,7 +4,8 @@
 
 use crate::safety::AXES;
 use crate::stats::Percentiles;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use cpr_cores::bridge::lifecycle::{DriveDemand, State as LifecycleState};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Instant, SystemTime};
 use tokio::sync::Notify;
@@ -95,6 +96,9 @@ pub struct LinkReport {
     /// the start (µs).
     pub control_latency: Percentiles,
     pub control_latency_total: Percentiles,
+    /// The latest [`Control::torque_generation`] whose cycle has gone out: from then on
+    /// no commanded torque was sent unless torque is allowed again.
+    pub torque_generation_sent: u64,
 }
 
 /// Flags the DDS side sets and the I/O thread reads at the start of every cycle.
@@ -109,6 +113,15 @@ pub struct Control {
     pub reset_generation: AtomicU64,
     torque_limit_bits: AtomicU64,
     pub stop: AtomicBool,
+    /// The lifecycle's demand ([`DriveDemand`]): keep the port open, let the drive be
+    /// enabled, send the commanded torques (zero torque otherwise).
+    pub port_wanted: AtomicBool,
+    pub lifecycle_enable: AtomicBool,
+    pub torque_allowed: AtomicBool,
+    /// Bumped whenever torque is withdrawn (see [`LinkReport::torque_generation_sent`]).
+    pub torque_generation: AtomicU64,
+    /// The lifecycle state's id (`lifecycle_msgs/msg/State`), for the diagnostics.
+    lifecycle_state: AtomicU8,
 }
 
 impl Control {
@@ -127,6 +140,29 @@ impl Control {
     }
     pub fn estop(&self) -> bool {
         self.estop_active.load(Ordering::Acquire) || self.estop_latched.load(Ordering::Acquire)
+    }
+
+    /// Applies the lifecycle's demand; returns the torque generation in force (a new one
+    /// when torque was just withdrawn).
+    pub fn apply_demand(&self, demand: DriveDemand) -> u64 {
+        let was = self.torque_allowed.swap(demand.torque, Ordering::AcqRel);
+        if was && !demand.torque {
+            self.torque_generation.fetch_add(1, Ordering::AcqRel);
+        }
+        self.lifecycle_enable
+            .store(demand.enable, Ordering::Release);
+        self.port_wanted.store(demand.port_open, Ordering::Release);
+        self.torque_generation.load(Ordering::Acquire)
+    }
+
+    /// The lifecycle state, as the node last set it.
+    pub fn lifecycle_state(&self) -> LifecycleState {
+        LifecycleState::from_id(self.lifecycle_state.load(Ordering::Acquire))
+            .unwrap_or(LifecycleState::Unknown)
+    }
+
+    pub fn set_lifecycle_state(&self, state: LifecycleState) {
+        self.lifecycle_state.store(state.id(), Ordering::Release);
     }
 }
 
@@ -151,12 +187,24 @@ pub fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl Shared {
+    /// The unmanaged bridge's start: active (port open, enable as `auto_enable`, torque).
     pub fn new(torque_limit: f64, auto_enable: bool) -> Shared {
         let s = Shared::default();
         s.control.set_torque_limit(torque_limit);
         s.control
             .enable_requested
             .store(auto_enable, Ordering::Release);
+        s.control.apply_demand(DriveDemand::RUNNING);
+        s.control.set_lifecycle_state(LifecycleState::Active);
+        s
+    }
+
+    /// The managed bridge's start: unconfigured (port closed, nothing commanded).
+    pub fn unconfigured(torque_limit: f64) -> Shared {
+        let s = Shared::default();
+        s.control.set_torque_limit(torque_limit);
+        s.control.apply_demand(DriveDemand::CLOSED);
+        s.control.set_lifecycle_state(LifecycleState::Unconfigured);
         s
     }
 }

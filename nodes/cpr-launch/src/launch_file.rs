@@ -37,6 +37,10 @@ pub struct NodeEntry {
     /// SCHED_FIFO priority (1..=99) for the whole process, all its threads included; 0 keeps
     /// the normal scheduler. Refused (no CAP_SYS_NICE) → a warning, and the node runs anyway.
     pub realtime_priority: u8,
+    /// A managed node (`lifecycle: /ns/name`, its fully qualified name): once up, the
+    /// launcher takes it through configure and activate (the set stops if either fails), and
+    /// deactivates it before its stop signal.
+    pub lifecycle: Option<String>,
 }
 
 /// A parsed launch file.
@@ -215,6 +219,18 @@ impl LaunchFile {
                 }
                 _ => return Err(err(&key, "realtime_priority must be 0..=99".into())),
             };
+            let lifecycle = match &entry["lifecycle"] {
+                Yaml::BadValue | Yaml::Null => None,
+                Yaml::String(text) if text.starts_with('/') && text.len() > 1 => {
+                    Some(sub(&key, text)?)
+                }
+                _ => {
+                    return Err(err(
+                        &key,
+                        "lifecycle must be the node's fully qualified name (e.g. /cpr/cpr_dct0040_bridge)".into(),
+                    ))
+                }
+            };
             if nodes.iter().any(|n: &NodeEntry| n.name == name) {
                 return Err(err(&key, "duplicate node name".into()));
             }
@@ -228,6 +244,7 @@ impl LaunchFile {
                 restart,
                 stop_timeout,
                 realtime_priority,
+                lifecycle,
             });
         }
         if nodes.is_empty() {
@@ -323,9 +340,15 @@ nodes:
     executable: viewer
     critical: false
     restart: false
+    lifecycle: /cpr/viewer
 stop_order: [trajectory]
 "#;
         let f = LaunchFile::parse(text, "t.yaml", &vars()).unwrap();
+        assert_eq!(f.nodes[3].lifecycle.as_deref(), Some("/cpr/viewer"));
+        assert_eq!(f.nodes[0].lifecycle, None);
+        let bad = text.replace("lifecycle: /cpr/viewer", "lifecycle: viewer");
+        let e = LaunchFile::parse(&bad, "t.yaml", &vars()).unwrap_err();
+        assert!(e.to_string().contains("lifecycle must be"), "{e}");
         assert_eq!(f.nodes[0].args, ["--link", "/tmp/r/link", "--speed", "1"]);
         assert_eq!(
             f.nodes[0].ready,

@@ -17,6 +17,7 @@
 //! (nodes/cpr-dct0040-bridge/src/composed.rs).
 
 mod launch_file;
+mod lifecycle;
 mod restart;
 mod supervisor;
 
@@ -336,5 +337,17 @@ mod tests {
         // The controller's gains reach the composed controller with its node prefix.
         assert!(bridge(&composed).contains(&"cpr_controller:kp:=10000.0".to_string()));
         assert!(!composed.stop_order.contains(&"controller".to_string()));
+    }
+
+    #[test]
+    fn the_bridge_is_started_managed_and_driven_by_the_launcher() {
+        for form in ["separate", "composed"] {
+            let launch = sim_launch(form);
+            let bridge = launch.nodes.iter().find(|n| n.name == "bridge").unwrap();
+            assert!(bridge.args.contains(&"managed:=true".to_string()));
+            assert_eq!(bridge.lifecycle.as_deref(), Some("/cpr/cpr_dct0040_bridge"));
+            // The only managed node.
+            assert_eq!(launch.nodes.iter().filter(|n| n.lifecycle.is_some()).count(), 1);
+        }
     }
 }

@@ -2,6 +2,7 @@
 //! safe order, and show a one-line live status from /cpr/status and /cpr/controller_state.
 
 use crate::launch_file::{LaunchFile, NodeEntry, Readiness};
+use crate::lifecycle::{LifecycleManager, BEFORE_STOP, BRING_UP};
 use crate::restart::RestartBackoff;
 use cpr_msgs::{ControllerState, CprStatus};
 use cpr_ros::{DdsEnvironment, Diagnostics, Level, NodeSpec, RosNode, Status, TopicRole};
@@ -329,12 +330,42 @@ fn is_ready(entry: &NodeEntry, seen_lines: &[String]) -> bool {
     }
 }
 
+/// How long a lifecycle transition may take, service discovery included.
+const TRANSITION_WAIT: Duration = Duration::from_secs(10);
+
+/// Takes the managed node `node` of `entry` through `transitions`; false (with the reason
+/// on the console) at the first one refused, failed or unanswered.
+fn transitions(
+    manager: &LifecycleManager,
+    entry: &NodeEntry,
+    node: &str,
+    transitions: &[(u8, &str)],
+    console: &mut Console,
+) -> bool {
+    for (id, label) in transitions {
+        match manager.change_state(node, *id, TRANSITION_WAIT) {
+            Ok(true) => console.line(&format!("[cpr-launch] {}: {label} done", entry.name)),
+            Ok(false) => {
+                console.line(&format!("[cpr-launch] {}: {label} failed", entry.name));
+                return false;
+            }
+            Err(e) => {
+                console.line(&format!("[cpr-launch] {}: {label}: {e}", entry.name));
+                return false;
+            }
+        }
+    }
+    true
+}
+
 /// Stops the running nodes in the launch file's order: SIGINT, then SIGKILL after the timeout.
+/// A managed node is deactivated first (the bridge: zero torque, drive disabled).
 fn stop_all(
     running: &mut Vec<Running>,
     order: &[String],
     console: &mut Console,
     lines: &mpsc::Receiver<Line>,
+    manager: Option<&LifecycleManager>,
 ) {
     for name in order {
         let Some(index) = running.iter().position(|r| &r.entry.name == name) else {
@@ -346,6 +377,10 @@ fn stop_all(
         };
         if matches!(child.try_wait(), Ok(Some(_))) {
             continue;
+        }
+        if let (Some(manager), Some(managed)) = (manager, node.entry.lifecycle.as_deref()) {
+            drain(lines, console, &mut Vec::new());
+            transitions(manager, &node.entry, managed, &[BEFORE_STOP], console);
         }
         signal(&child, libc::SIGINT);
         let deadline = Instant::now() + node.entry.stop_timeout;
@@ -410,6 +445,8 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
     let mut running: Vec<Running> = Vec::new();
     let health: Health = Arc::new(Mutex::new(BTreeMap::new()));
     let mut seen: Vec<(String, String)> = Vec::new();
+    // Started with the first managed node.
+    let mut manager: Option<LifecycleManager> = None;
 
     for entry in &launch.nodes {
         console.line(&format!("[cpr-launch] starting {}", entry.name));
@@ -417,7 +454,7 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
             Ok(c) => c,
             Err(e) => {
                 console.line(&format!("[cpr-launch] {e}"));
-                stop_all(&mut running, &order, &mut console, &line_rx);
+                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
                 return 1;
             }
         };
@@ -449,6 +486,7 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                 console.line(&format!("[cpr-launch] {} is up", entry.name));
                 break;
             }
+
             let last = running
                 .last_mut()
                 .and_then(|r| r.child.as_mut())
@@ -459,7 +497,7 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                     entry.name
                 ));
                 running.pop();
-                stop_all(&mut running, &order, &mut console, &line_rx);
+                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
                 return 1;
             }
             if Instant::now() >= deadline || stop_requested() {
@@ -467,10 +505,35 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                     "[cpr-launch] {} not up within {:?}; stopping the set",
                     entry.name, entry.ready_timeout
                 ));
-                stop_all(&mut running, &order, &mut console, &line_rx);
+                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
                 return 1;
             }
             std::thread::sleep(Duration::from_millis(20));
+        }
+        // A managed node: configure and activate before the next node starts.
+        if let Some(managed) = entry.lifecycle.as_deref() {
+            if manager.is_none() {
+                match LifecycleManager::start() {
+                    Ok(m) => manager = Some(m),
+                    Err(e) => {
+                        console.line(&format!("[cpr-launch] {e}; stopping the set"));
+                        stop_all(&mut running, &order, &mut console, &line_rx, None);
+                        return 1;
+                    }
+                }
+            }
+            let up = manager
+                .as_ref()
+                .is_some_and(|m| transitions(m, entry, managed, &BRING_UP, &mut console));
+            drain(&line_rx, &mut console, &mut seen);
+            if !up {
+                console.line(&format!(
+                    "[cpr-launch] {} did not become active; stopping the set",
+                    entry.name
+                ));
+                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+                return 1;
+            }
         }
     }
 
@@ -569,7 +632,7 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
         std::thread::sleep(Duration::from_millis(20));
     }
     listener_stop.store(true, std::sync::atomic::Ordering::SeqCst);
-    stop_all(&mut running, &order, &mut console, &line_rx);
+    stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
     console.line(&format!("[cpr-launch] all stopped (exit {code})"));
     code
 }

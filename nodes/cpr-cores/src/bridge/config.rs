@@ -94,6 +94,11 @@ pub struct BridgeConfig {
     pub controller: ControllerForm,
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start (a warning when not permitted).
     pub lock_memory: bool,
+    /// Wait unconfigured for a lifecycle manager (`true`), or take configure and activate
+    /// at start without waiting on the drive (`false`, the default).
+    pub managed: bool,
+    /// How long configure and activate wait for the drive before they fail.
+    pub transition_timeout: Duration,
 }
 
 impl Default for BridgeConfig {
@@ -117,6 +122,8 @@ impl Default for BridgeConfig {
             startup_grace: Duration::from_secs_f64(super::report::STARTUP_GRACE_S),
             controller: ControllerForm::Separate,
             lock_memory: false,
+            managed: false,
+            transition_timeout: Duration::from_secs(3),
         }
     }
 }
@@ -225,6 +232,19 @@ pub fn declarations() -> Vec<ParameterDeclaration> {
                 "mlockall(MCL_CURRENT|MCL_FUTURE) at start, so no page fault can stall a cycle \
                  (needs CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK; a warning otherwise)",
             )
+            .read_only(),
+        ParameterDeclaration::new("managed", d.managed)
+            .description(
+                "managed node: start unconfigured and wait for lifecycle transitions \
+                 (<node>/change_state); false: configure and activate at start",
+            )
+            .read_only(),
+        ParameterDeclaration::new("transition_timeout", d.transition_timeout.as_secs_f64())
+            .description(
+                "how long configure (port open, watchdog acknowledged) and activate (drive \
+                 enabled) wait for the drive before they fail (s)",
+            )
+            .float_range(0.1, 60.0, 0.0)
             .read_only(),
     ]
 }
@@ -353,6 +373,19 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
             .as_bool()
             .ok_or_else(|| format!("parameter 'lock_memory': {v:?} is not a boolean"))?,
     };
+    let managed = match get("managed") {
+        None => d.managed,
+        Some(v) => v
+            .as_bool()
+            .ok_or_else(|| format!("parameter 'managed': {v:?} is not a boolean"))?,
+    };
+    let transition_timeout = secs(
+        "transition_timeout",
+        f("transition_timeout", d.transition_timeout.as_secs_f64())?,
+    )?;
+    if transition_timeout.is_zero() {
+        return Err("parameter 'transition_timeout': must be positive".into());
+    }
     Ok(BridgeConfig {
         port,
         baud_rate,
@@ -372,6 +405,8 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         startup_grace,
         controller,
         lock_memory,
+        managed,
+        transition_timeout,
     })
 }
 
@@ -441,5 +476,15 @@ mod tests {
         assert!(e.contains("'controller'") && e.contains("inline"), "{e}");
         let e = with(&[("lock_memory", "yes please".into())]).unwrap_err();
         assert!(e.contains("'lock_memory'"), "{e}");
+    }
+
+    #[test]
+    fn the_bridge_is_unmanaged_unless_asked() {
+        assert!(!with(&[]).unwrap().managed);
+        assert!(with(&[("managed", true.into())]).unwrap().managed);
+        let e = with(&[("managed", "yes".into())]).unwrap_err();
+        assert!(e.contains("'managed'"), "{e}");
+        let e = with(&[("transition_timeout", 0.0.into())]).unwrap_err();
+        assert!(e.contains("'transition_timeout'"), "{e}");
     }
 }

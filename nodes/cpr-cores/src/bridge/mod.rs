@@ -24,8 +24,12 @@
 //! Which of these states are reported as faults (ERROR) and which as the ordinary start-up
 //! or end (INFO) is in [`report`]: the drive coming up within a start-up grace, and effort
 //! commands that stop after an all-zero torque (the controller's safe stop).
+//!
+//! The bridge as a managed node (configure, activate, deactivate, cleanup) is in
+//! [`lifecycle`]: which transitions exist and what each asks of the drive.
 
 pub mod config;
+pub mod lifecycle;
 pub mod report;
 
 use dct0040_protocol::{NackCode, Reply, Request, StatusBits, AXES};

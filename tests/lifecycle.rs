@@ -1,0 +1,200 @@
+//! The bridge as a managed node, driven from a participant the project did not write
+//! (Cyclone DDS's Python binding, `tests/support/cyclone_peer.py lifecycle`): the
+//! lifecycle_msgs services and transition events as rclcpp_lifecycle serves them, and what
+//! each state means for the drive, read from the simulator's true drive state (its control
+//! socket): disabled and torque-free unless active, a failed activate under an e-stop, zero
+//! torque after deactivate, and the e-stop acting in active.
+
+use cpr_integration_tests::{python_peer, ChildGuard, Plant, Stack};
+use serde_json::Value;
+use std::time::{Duration, Instant};
+
+const BRIDGE: &str = "/cpr/cpr_dct0040_bridge";
+
+/// Runs `cyclone_peer.py lifecycle BRIDGE ARGS...` and returns its JSON line.
+fn lifecycle(stack: &Stack, args: &[&str]) -> Value {
+    let mut c = python_peer(&stack.ns, "cyclone_peer.py");
+    c.args(["lifecycle", BRIDGE]).args(args);
+    let out = ChildGuard::spawn("cyclone lifecycle", c)
+        .wait_with_timeout(Duration::from_secs(60))
+        .expect("cyclone_peer.py lifecycle answered");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .unwrap_or_else(|| {
+            panic!(
+                "no JSON from cyclone_peer.py lifecycle {args:?}: {stdout}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        })
+}
+
+/// One transition by id; asserts the answer and the two events rclcpp publishes for it
+/// (the request into the transition state, the callback's result out of it).
+fn transition(stack: &Stack, id: u8, success: bool, via: &str, to: &str) -> Value {
+    let id_text = id.to_string();
+    let out = lifecycle(stack, &["--transition", &id_text, "--get"]);
+    assert_eq!(out["ok"], true, "{out}");
+    assert_eq!(out["results"][0]["success"], success, "transition {id}: {out}");
+    let events: Vec<(u64, String, String)> = out["events"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| {
+                    (
+                        e["transition"][0].as_u64().unwrap_or(999),
+                        e["start"][1].as_str().unwrap_or("").to_string(),
+                        e["goal"][1].as_str().unwrap_or("").to_string(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let from = events
+        .first()
+        .map(|e| e.1.clone())
+        .unwrap_or_default();
+    let result = u64::from(id) * 10 + if success { 0 } else { 1 };
+    assert_eq!(
+        events,
+        [
+            (u64::from(id), from.clone(), via.to_string()),
+            (result, via.to_string(), to.to_string())
+        ],
+        "transition {id}: {out}"
+    );
+    assert_eq!(out["state"][1], to, "{out}");
+    out
+}
+
+/// Waits up to `within` for the plant to satisfy `ok`; the last state in the panic.
+fn wait_for(stack: &Stack, what: &str, within: Duration, ok: impl Fn(&Plant) -> bool) -> Plant {
+    let deadline = Instant::now() + within;
+    loop {
+        let p = stack.plant();
+        if ok(&p) {
+            return p;
+        }
+        assert!(Instant::now() < deadline, "{what} not within {within:?}: {p:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The drive stays disabled and torque-free over `span` (sampled).
+fn stays_off(stack: &Stack, what: &str, span: Duration) {
+    let end = Instant::now() + span;
+    while Instant::now() < end {
+        let p = stack.plant();
+        assert!(!p.enabled && p.torque_free(), "{what}: {p:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Publishes /cpr/estop `value` from Cyclone (reliable, transient local) and holds it for
+/// `hold_s`; returns once the sample is written.
+fn estop(stack: &Stack, value: bool, hold_s: f64) -> ChildGuard {
+    let mark = stack.run_dir.join(format!("estop-{value}-written"));
+    let _ = std::fs::remove_file(&mark);
+    let mut c = python_peer(&stack.ns, "cyclone_peer.py");
+    c.args(["estop", if value { "true" } else { "false" }])
+        .args(["--hold", &hold_s.to_string(), "--readers", "1", "--mark"])
+        .arg(&mark);
+    let guard = ChildGuard::spawn("cyclone estop", c);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !mark.exists() {
+        assert!(Instant::now() < deadline, "the e-stop {value} was not written");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    guard
+}
+
+#[test]
+fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
+    let mut stack = Stack::start("lifecycle", &[], &[("bridge", &["-p", "managed:=true"])]);
+
+    // Unconfigured: the port is closed, nothing reaches the drive.
+    let out = lifecycle(&stack, &["--get", "--available", "--graph"]);
+    assert_eq!(out["state"], serde_json::json!([1, "unconfigured"]), "{out}");
+    let available: Vec<(u64, String)> = out["get_available_transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            (
+                d["transition"][0].as_u64().unwrap(),
+                d["transition"][1].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        available,
+        [(1, "configure".to_string()), (5, "shutdown".to_string())]
+    );
+    assert_eq!(out["get_transition_graph"].as_array().unwrap().len(), 25);
+    stays_off(&stack, "unconfigured", Duration::from_millis(300));
+
+    // configure: the port opens, the watchdog is configured, the drive stays disabled.
+    transition(&stack, 1, true, "configuring", "inactive");
+    stays_off(&stack, "inactive", Duration::from_millis(500));
+
+    // activate under an e-stop: refused by the callback (activate_failure), still inactive,
+    // the drive never enabled.
+    let held = estop(&stack, true, 4.0);
+    transition(&stack, 3, false, "activating", "inactive");
+    stays_off(&stack, "inactive after a refused activate", Duration::from_millis(300));
+    // The e-stop released (its writer gone, then false): activate enables the drive.
+    let _ = held.wait_with_timeout(Duration::from_secs(30));
+    let _ = estop(&stack, false, 1.0).wait_with_timeout(Duration::from_secs(30));
+    let mut activated = None;
+    for _ in 0..5 {
+        let out = lifecycle(&stack, &["--transition", "3", "--get"]);
+        if out["results"][0]["success"] == true {
+            activated = Some(out);
+            break;
+        }
+        // The bridge forgets a departed e-stop writer's vote at its next 1 s tick.
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let out = activated.expect("activate succeeded once the e-stop was released");
+    assert_eq!(out["state"][1], "active", "{out}");
+    let events = out["events"].as_array().unwrap();
+    assert_eq!(events.last().unwrap()["transition"][0], 30, "{out}");
+    wait_for(&stack, "drive enabled when active", Duration::from_secs(3), |p| {
+        p.enabled
+    });
+
+    // deactivate: zero torque, then disabled; inactive.
+    transition(&stack, 4, true, "deactivating", "inactive");
+    wait_for(&stack, "torque-free after deactivate", Duration::from_secs(2), |p| {
+        !p.enabled && p.torque_free()
+    });
+    stays_off(&stack, "inactive after deactivate", Duration::from_millis(500));
+
+    // Active again, then an e-stop: the drive is disabled although the node stays active
+    // (the bridge's latch holds it until estop false and ~/enable true).
+    transition(&stack, 3, true, "activating", "active");
+    wait_for(&stack, "drive enabled when active again", Duration::from_secs(3), |p| {
+        p.enabled
+    });
+    let _held = estop(&stack, true, 3.0);
+    wait_for(&stack, "e-stop in active", Duration::from_secs(3), |p| {
+        !p.enabled && p.torque_free()
+    });
+    let out = lifecycle(&stack, &["--get"]);
+    assert_eq!(out["state"][1], "active", "{out}");
+    stays_off(&stack, "e-stop latched in active", Duration::from_millis(500));
+
+    // deactivate and cleanup: the port closed, back to unconfigured.
+    let out = lifecycle(&stack, &["--transition", "4", "2", "--get"]);
+    assert_eq!(out["results"][0]["success"], true, "{out}");
+    assert_eq!(out["results"][1]["success"], true, "{out}");
+    assert_eq!(out["state"][1], "unconfigured", "{out}");
+    stays_off(&stack, "unconfigured after cleanup", Duration::from_millis(300));
+    let logs = stack.stop_and_collect_logs();
+    assert!(
+        logs.contains("lifecycle: Cleanup done"),
+        "the bridge logged no cleanup:\n{logs}"
+    );
+}

@@ -5,7 +5,7 @@
 //! socket): disabled and torque-free unless active, a failed activate under an e-stop, zero
 //! torque after deactivate, and the e-stop acting in active.
 
-use cpr_integration_tests::{python_peer, ChildGuard, Plant, Stack};
+use cpr_integration_tests::{binary, python_peer, ChildGuard, Plant, Stack};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -37,7 +37,10 @@ fn transition(stack: &Stack, id: u8, success: bool, via: &str, to: &str) -> Valu
     let id_text = id.to_string();
     let out = lifecycle(stack, &["--transition", &id_text, "--get"]);
     assert_eq!(out["ok"], true, "{out}");
-    assert_eq!(out["results"][0]["success"], success, "transition {id}: {out}");
+    assert_eq!(
+        out["results"][0]["success"], success,
+        "transition {id}: {out}"
+    );
     let events: Vec<(u64, String, String)> = out["events"]
         .as_array()
         .map(|a| {
@@ -52,10 +55,7 @@ fn transition(stack: &Stack, id: u8, success: bool, via: &str, to: &str) -> Valu
                 .collect()
         })
         .unwrap_or_default();
-    let from = events
-        .first()
-        .map(|e| e.1.clone())
-        .unwrap_or_default();
+    let from = events.first().map(|e| e.1.clone()).unwrap_or_default();
     let result = u64::from(id) * 10 + if success { 0 } else { 1 };
     assert_eq!(
         events,
@@ -77,7 +77,10 @@ fn wait_for(stack: &Stack, what: &str, within: Duration, ok: impl Fn(&Plant) -> 
         if ok(&p) {
             return p;
         }
-        assert!(Instant::now() < deadline, "{what} not within {within:?}: {p:?}");
+        assert!(
+            Instant::now() < deadline,
+            "{what} not within {within:?}: {p:?}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -104,19 +107,41 @@ fn estop(stack: &Stack, value: bool, hold_s: f64) -> ChildGuard {
     let guard = ChildGuard::spawn("cyclone estop", c);
     let deadline = Instant::now() + Duration::from_secs(30);
     while !mark.exists() {
-        assert!(Instant::now() < deadline, "the e-stop {value} was not written");
+        assert!(
+            Instant::now() < deadline,
+            "the e-stop {value} was not written"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     guard
 }
 
+/// A constant effort command at 500 Hz in place of the controller (whose torque at rest
+/// without setpoints is zero): a torque the bridge must gate. Positive: it lifts the
+/// platform to the top of its travel (away from where a patient would be).
+const EFFORT: &str = r#"{"layout":{"dim":[],"data_offset":0},"data":[0.01,0.01,0.01]}"#;
+
 #[test]
 fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
     let mut stack = Stack::start("lifecycle", &[], &[("bridge", &["-p", "managed:=true"])]);
+    stack.kill("controller");
+    let mut c = stack.ns.command(binary("cpr-probe"));
+    c.args([
+        "pub",
+        "effort_command",
+        "std_msgs/msg/Float64MultiArray",
+        EFFORT,
+    ])
+    .args(["--rate", "500", "--count", "1000000"]);
+    stack.processes.push(ChildGuard::spawn("effort", c));
 
     // Unconfigured: the port is closed, nothing reaches the drive.
     let out = lifecycle(&stack, &["--get", "--available", "--graph"]);
-    assert_eq!(out["state"], serde_json::json!([1, "unconfigured"]), "{out}");
+    assert_eq!(
+        out["state"],
+        serde_json::json!([1, "unconfigured"]),
+        "{out}"
+    );
     let available: Vec<(u64, String)> = out["get_available_transitions"]
         .as_array()
         .unwrap()
@@ -143,12 +168,17 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
     // the drive never enabled.
     let held = estop(&stack, true, 4.0);
     transition(&stack, 3, false, "activating", "inactive");
-    stays_off(&stack, "inactive after a refused activate", Duration::from_millis(300));
+    stays_off(
+        &stack,
+        "inactive after a refused activate",
+        Duration::from_millis(300),
+    );
     // The e-stop released (its writer gone, then false): activate enables the drive.
     let _ = held.wait_with_timeout(Duration::from_secs(30));
     let _ = estop(&stack, false, 1.0).wait_with_timeout(Duration::from_secs(30));
     let mut activated = None;
-    for _ in 0..5 {
+    for attempt in 1..=5 {
+        eprintln!("activate after the e-stop's release: attempt {attempt}");
         let out = lifecycle(&stack, &["--transition", "3", "--get"]);
         if out["results"][0]["success"] == true {
             activated = Some(out);
@@ -161,40 +191,101 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
     assert_eq!(out["state"][1], "active", "{out}");
     let events = out["events"].as_array().unwrap();
     assert_eq!(events.last().unwrap()["transition"][0], 30, "{out}");
-    wait_for(&stack, "drive enabled when active", Duration::from_secs(3), |p| {
-        p.enabled
-    });
+    let p = wait_for(
+        &stack,
+        "the commanded torque when active",
+        Duration::from_secs(3),
+        |p| p.enabled && p.torques.iter().all(|t| (t - 0.01).abs() < 1e-6),
+    );
+    eprintln!("active: {p:?}");
 
     // deactivate: zero torque, then disabled; inactive.
     transition(&stack, 4, true, "deactivating", "inactive");
-    wait_for(&stack, "torque-free after deactivate", Duration::from_secs(2), |p| {
-        !p.enabled && p.torque_free()
-    });
-    stays_off(&stack, "inactive after deactivate", Duration::from_millis(500));
+    wait_for(
+        &stack,
+        "torque-free after deactivate",
+        Duration::from_secs(2),
+        |p| !p.enabled && p.torque_free(),
+    );
+    stays_off(
+        &stack,
+        "inactive after deactivate",
+        Duration::from_millis(500),
+    );
 
     // Active again, then an e-stop: the drive is disabled although the node stays active
     // (the bridge's latch holds it until estop false and ~/enable true).
     transition(&stack, 3, true, "activating", "active");
-    wait_for(&stack, "drive enabled when active again", Duration::from_secs(3), |p| {
-        p.enabled
-    });
+    wait_for(
+        &stack,
+        "drive enabled when active again",
+        Duration::from_secs(3),
+        |p| p.enabled,
+    );
     let _held = estop(&stack, true, 3.0);
     wait_for(&stack, "e-stop in active", Duration::from_secs(3), |p| {
         !p.enabled && p.torque_free()
     });
     let out = lifecycle(&stack, &["--get"]);
     assert_eq!(out["state"][1], "active", "{out}");
-    stays_off(&stack, "e-stop latched in active", Duration::from_millis(500));
+    stays_off(
+        &stack,
+        "e-stop latched in active",
+        Duration::from_millis(500),
+    );
 
     // deactivate and cleanup: the port closed, back to unconfigured.
     let out = lifecycle(&stack, &["--transition", "4", "2", "--get"]);
     assert_eq!(out["results"][0]["success"], true, "{out}");
     assert_eq!(out["results"][1]["success"], true, "{out}");
     assert_eq!(out["state"][1], "unconfigured", "{out}");
-    stays_off(&stack, "unconfigured after cleanup", Duration::from_millis(300));
+    stays_off(
+        &stack,
+        "unconfigured after cleanup",
+        Duration::from_millis(300),
+    );
+    eprintln!("at the end: {:?}", stack.plant());
     let logs = stack.stop_and_collect_logs();
     assert!(
         logs.contains("lifecycle: Cleanup done"),
         "the bridge logged no cleanup:\n{logs}"
     );
+}
+
+#[test]
+fn the_composed_form_is_managed_the_same_way() {
+    let stack = Stack::start_composed(
+        "lifecycle-composed",
+        &[],
+        &[("bridge", &["-p", "managed:=true"])],
+    );
+    stays_off(&stack, "unconfigured", Duration::from_millis(300));
+    let out = lifecycle(&stack, &["--transition", "1", "3", "--get"]);
+    let results: Vec<&Value> = out["results"].as_array().unwrap().iter().collect();
+    assert!(
+        results.len() == 2 && results.iter().all(|r| r["success"] == true),
+        "{out}"
+    );
+    assert_eq!(out["state"][1], "active", "{out}");
+    let ids: Vec<u64> = out["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|e| e["transition"][0].as_u64())
+        .collect();
+    assert_eq!(ids, [1, 10, 3, 30], "{out}");
+    wait_for(
+        &stack,
+        "drive enabled when active",
+        Duration::from_secs(3),
+        |p| p.enabled,
+    );
+    transition(&stack, 4, true, "deactivating", "inactive");
+    wait_for(
+        &stack,
+        "disabled after deactivate",
+        Duration::from_secs(2),
+        |p| !p.enabled && p.torque_free(),
+    );
+    stays_off(&stack, "inactive", Duration::from_millis(500));
 }

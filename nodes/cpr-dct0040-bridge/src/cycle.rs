@@ -505,7 +505,11 @@ impl<P: Port> CycleLoop<P> {
             }
         }
         // Read before the inputs: a withdrawal of torque after this read is not claimed.
-        let generation = self.shared.control.torque_generation.load(Ordering::Acquire);
+        let generation = self
+            .shared
+            .control
+            .torque_generation
+            .load(Ordering::Acquire);
         let torque_free = !self.shared.control.torque_allowed.load(Ordering::Acquire);
         let inputs = self.inputs(start);
         let choice = self.session.choose(&inputs);
@@ -517,7 +521,10 @@ impl<P: Port> CycleLoop<P> {
         };
         let sent = Instant::now();
         let result = self.exchanger.exchange(port, &choice.request);
-        if torque_free && choice.commanded == [0.0; AXES] && !matches!(result, Err(ExchangeError::Link(_))) {
+        if torque_free
+            && choice.commanded == [0.0; AXES]
+            && !matches!(result, Err(ExchangeError::Link(_)))
+        {
             self.torque_generation_sent = generation;
         }
         match result {
@@ -671,7 +678,11 @@ impl<P: Port> CycleLoop<P> {
     /// The lifecycle closes the port (cleanup, shutdown): zero torque, disable, close.
     fn close(&mut self) {
         self.zero_and_disable();
-        self.torque_generation_sent = self.shared.control.torque_generation.load(Ordering::Acquire);
+        self.torque_generation_sent = self
+            .shared
+            .control
+            .torque_generation
+            .load(Ordering::Acquire);
         self.port = None;
         self.closed_on_demand = true;
         self.session.disconnected();

@@ -8,8 +8,8 @@
 
 use crate::shared::{lock, Shared};
 use cpr_cores::bridge::lifecycle::{
-    available_from, Callback, CallbackResult, DriveDemand, Lifecycle, Note, Observation,
-    Progress, State, Step, Transition, Work, TRANSITIONS,
+    available_from, Callback, CallbackResult, DriveDemand, Lifecycle, Note, Observation, Progress,
+    State, Step, Transition, Work, TRANSITIONS,
 };
 use cpr_msgs::lifecycle_msgs as msg;
 use cpr_ros::node::ServiceServer;
@@ -40,7 +40,8 @@ impl LifecycleEndpoints {
                 .service::<msg::GetAvailableTransitions>("~/get_available_transitions")?,
             get_transition_graph: node
                 .service::<msg::GetAvailableTransitions>("~/get_transition_graph")?,
-            events: node.publisher::<msg::TransitionEvent>("~/transition_event", TopicRole::Event)?,
+            events: node
+                .publisher::<msg::TransitionEvent>("~/transition_event", TopicRole::Event)?,
         })
     }
 }
@@ -98,6 +99,9 @@ struct Running {
     request: Option<RmwRequestId>,
     /// The torque generation in force since the demand withdrew torque.
     generation: u64,
+    /// The result of the requested transition's callback, once known (errorprocessing's
+    /// own result does not change what the request is answered).
+    outcome: Option<CallbackResult>,
 }
 
 /// The machine, the running callback and the flags it drives.
@@ -128,7 +132,10 @@ impl LifecycleShell {
             log,
         };
         if !managed {
-            for id in [msg::Transition::TRANSITION_CONFIGURE, msg::Transition::TRANSITION_ACTIVATE] {
+            for id in [
+                msg::Transition::TRANSITION_CONFIGURE,
+                msg::Transition::TRANSITION_ACTIVATE,
+            ] {
                 if let Ok(step) = shell.machine.request(id, "") {
                     let _ = endpoints.events.publish(event(&step));
                 }
@@ -136,7 +143,9 @@ impl LifecycleShell {
                     let _ = endpoints.events.publish(event(&step));
                 }
             }
-            shared.control.apply_demand(DriveDemand::of(shell.machine.state()));
+            shared
+                .control
+                .apply_demand(DriveDemand::of(shell.machine.state()));
         }
         shared.control.set_lifecycle_state(shell.machine.state());
         shell
@@ -178,7 +187,7 @@ impl LifecycleShell {
                     step.transition.start.label(),
                     step.transition.goal.label()
                 ));
-                self.step(step, Some(id), shared, endpoints);
+                self.step(step, Some(id), None, shared, endpoints);
             }
         }
     }
@@ -189,6 +198,7 @@ impl LifecycleShell {
         &mut self,
         step: Step,
         request: Option<RmwRequestId>,
+        outcome: Option<CallbackResult>,
         shared: &Shared,
         endpoints: &LifecycleEndpoints,
     ) {
@@ -197,7 +207,9 @@ impl LifecycleShell {
         match step.callback {
             Some(callback) => {
                 let work = Work::new(callback, self.now(), self.timeout_s);
-                if callback == Callback::Activate && !shared.control.estop_active.load(Ordering::Acquire) {
+                if callback == Callback::Activate
+                    && !shared.control.estop_active.load(Ordering::Acquire)
+                {
                     // Activate enables the drive as `~/enable true` does: it clears a
                     // released e-stop latch and the drive's recoverable faults.
                     let control = &shared.control;
@@ -210,6 +222,7 @@ impl LifecycleShell {
                     work,
                     request,
                     generation,
+                    outcome,
                 });
             }
             None => {
@@ -217,7 +230,9 @@ impl LifecycleShell {
                     .control
                     .apply_demand(DriveDemand::of(self.machine.state()));
                 if let Some(id) = request {
-                    let success = step.transition.label == "transition_success";
+                    // As rclcpp: success only when the requested transition's callback
+                    // succeeded.
+                    let success = outcome == Some(CallbackResult::Success);
                     let _ = endpoints
                         .change_state
                         .send_response(id, Wire(msg::ChangeStateResponse { success }));
@@ -249,6 +264,7 @@ impl LifecycleShell {
             Progress::Done(result, note) => {
                 let callback = running.work.callback;
                 let request = running.request;
+                let outcome = running.outcome.or(Some(result));
                 self.running = None;
                 let text = format!(
                     "lifecycle: {callback:?} {}{}",
@@ -266,7 +282,7 @@ impl LifecycleShell {
                     self.log.warn(&text);
                 }
                 if let Some(step) = self.machine.finish(result) {
-                    self.step(step, request, shared, endpoints);
+                    self.step(step, request, outcome, shared, endpoints);
                 }
             }
         }
@@ -323,6 +339,9 @@ mod tests {
             ]
         );
         assert_eq!(available_states().available_states.len(), 11);
-        assert_eq!(get_state(State::Active).current_state, msg::State::new(3, "active"));
+        assert_eq!(
+            get_state(State::Active).current_state,
+            msg::State::new(3, "active")
+        );
     }
 }

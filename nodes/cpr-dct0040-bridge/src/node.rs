@@ -7,11 +7,11 @@
 use crate::config::{BridgeConfig, ControllerForm};
 use crate::lifecycle_node::{self, LifecycleEndpoints, LifecycleShell};
 use crate::log_gate::LevelLogGate;
-use cpr_cores::bridge::lifecycle::State as LifecycleState;
 use crate::safety::{staleness_limit, validate_command, Rejection};
 use crate::session::report::{waiting_for_drive, CommandEnd};
 use crate::shared::{lock, CommandSlot, LinkReport, Shared, StateSample};
 use crate::stats::{LoopLatency, Percentiles};
+use cpr_cores::bridge::lifecycle::State as LifecycleState;
 use cpr_cores::messages::SCREW_JOINTS;
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::std_msgs::{Float64MultiArray, Header};
@@ -118,13 +118,17 @@ pub async fn run(
     tokio::pin!(change_stream);
     let get_state_stream = lifecycle_endpoints.get_state.receive_request_stream();
     tokio::pin!(get_state_stream);
-    let states_stream = lifecycle_endpoints.get_available_states.receive_request_stream();
+    let states_stream = lifecycle_endpoints
+        .get_available_states
+        .receive_request_stream();
     tokio::pin!(states_stream);
     let transitions_stream = lifecycle_endpoints
         .get_available_transitions
         .receive_request_stream();
     tokio::pin!(transitions_stream);
-    let graph_stream = lifecycle_endpoints.get_transition_graph.receive_request_stream();
+    let graph_stream = lifecycle_endpoints
+        .get_transition_graph
+        .receive_request_stream();
     tokio::pin!(graph_stream);
     tokio::pin!(shutdown);
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));

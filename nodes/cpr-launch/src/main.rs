@@ -347,7 +347,14 @@ mod tests {
             assert!(bridge.args.contains(&"managed:=true".to_string()));
             assert_eq!(bridge.lifecycle.as_deref(), Some("/cpr/cpr_dct0040_bridge"));
             // The only managed node.
-            assert_eq!(launch.nodes.iter().filter(|n| n.lifecycle.is_some()).count(), 1);
+            assert_eq!(
+                launch
+                    .nodes
+                    .iter()
+                    .filter(|n| n.lifecycle.is_some())
+                    .count(),
+                1
+            );
         }
     }
 }

@@ -454,7 +454,13 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
             Ok(c) => c,
             Err(e) => {
                 console.line(&format!("[cpr-launch] {e}"));
-                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+                stop_all(
+                    &mut running,
+                    &order,
+                    &mut console,
+                    &line_rx,
+                    manager.as_ref(),
+                );
                 return 1;
             }
         };
@@ -497,7 +503,13 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                     entry.name
                 ));
                 running.pop();
-                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+                stop_all(
+                    &mut running,
+                    &order,
+                    &mut console,
+                    &line_rx,
+                    manager.as_ref(),
+                );
                 return 1;
             }
             if Instant::now() >= deadline || stop_requested() {
@@ -505,7 +517,13 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                     "[cpr-launch] {} not up within {:?}; stopping the set",
                     entry.name, entry.ready_timeout
                 ));
-                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+                stop_all(
+                    &mut running,
+                    &order,
+                    &mut console,
+                    &line_rx,
+                    manager.as_ref(),
+                );
                 return 1;
             }
             std::thread::sleep(Duration::from_millis(20));
@@ -531,7 +549,13 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
                     "[cpr-launch] {} did not become active; stopping the set",
                     entry.name
                 ));
-                stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+                stop_all(
+                    &mut running,
+                    &order,
+                    &mut console,
+                    &line_rx,
+                    manager.as_ref(),
+                );
                 return 1;
             }
         }
@@ -632,7 +656,13 @@ pub fn run(launch: LaunchFile, duration: Option<Duration>, params: Option<PathBu
         std::thread::sleep(Duration::from_millis(20));
     }
     listener_stop.store(true, std::sync::atomic::Ordering::SeqCst);
-    stop_all(&mut running, &order, &mut console, &line_rx, manager.as_ref());
+    stop_all(
+        &mut running,
+        &order,
+        &mut console,
+        &line_rx,
+        manager.as_ref(),
+    );
     console.line(&format!("[cpr-launch] all stopped (exit {code})"));
     code
 }

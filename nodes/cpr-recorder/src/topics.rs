@@ -137,6 +137,10 @@ pub fn known_types() -> Vec<KnownType> {
         known::<diagnostic_msgs::KeyValue>(),
         known::<rcl_interfaces::Log>(),
         known::<builtin_interfaces::Time>(),
+        // The bridge's `~/transition_event` (a managed node).
+        known::<lifecycle_msgs::TransitionEvent>(),
+        known::<lifecycle_msgs::Transition>(),
+        known::<lifecycle_msgs::State>(),
     ]
 }
 

@@ -219,7 +219,11 @@ impl fmt::Display for Refusal {
         match self {
             Refusal::Busy(s) => write!(f, "a transition is running (state {})", s.label()),
             Refusal::NotAvailable { id, state } => {
-                write!(f, "transition {id} is not available in state {}", state.label())
+                write!(
+                    f,
+                    "transition {id} is not available in state {}",
+                    state.label()
+                )
             }
             Refusal::NotRequestable(id) => write!(
                 f,
@@ -546,7 +550,10 @@ mod tests {
         );
         assert_eq!(step.callback, Some(Callback::Configure));
         let done = m.finish(CallbackResult::Success).unwrap();
-        assert_eq!((done.transition.id, done.transition.label), (10, "transition_success"));
+        assert_eq!(
+            (done.transition.id, done.transition.label),
+            (10, "transition_success")
+        );
         assert_eq!((m.state(), done.callback), (State::Inactive, None));
         m.request(3, "").unwrap();
         m.finish(CallbackResult::Success).unwrap();
@@ -624,10 +631,7 @@ mod tests {
     fn configure_needs_the_watchdog_acknowledged_within_the_timeout() {
         let mut w = Work::new(Callback::Configure, 10.0, 2.0);
         assert_eq!(w.initial_demand(), DriveDemand::OPEN);
-        assert_eq!(
-            w.poll(10.5, &seen()),
-            Progress::Working(DriveDemand::OPEN)
-        );
+        assert_eq!(w.poll(10.5, &seen()), Progress::Working(DriveDemand::OPEN));
         let open = Observation {
             port_open: true,
             ..seen()

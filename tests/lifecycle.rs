@@ -3,9 +3,10 @@
 //! lifecycle_msgs services and transition events as rclcpp_lifecycle serves them, and what
 //! each state means for the drive, read from the simulator's true drive state (its control
 //! socket): disabled and torque-free unless active, a failed activate under an e-stop, zero
-//! torque after deactivate, and the e-stop acting in active.
+//! torque after deactivate, and the e-stop acting in active; the same in the composed form;
+//! and `cpr-launch sim` driving configure → activate at start and deactivate at its stop.
 
-use cpr_integration_tests::{binary, python_peer, ChildGuard, Plant, Stack};
+use cpr_integration_tests::{binary, python_peer, ChildGuard, NetNs, Plant, Stack};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -288,4 +289,28 @@ fn the_composed_form_is_managed_the_same_way() {
         |p| !p.enabled && p.torque_free(),
     );
     stays_off(&stack, "inactive", Duration::from_millis(500));
+}
+
+#[test]
+fn cpr_launch_configures_activates_and_deactivates_the_bridge() {
+    let ns = NetNs::new("lifecycle-launch");
+    let mut c = ns.command(binary("cpr-launch"));
+    c.args(["sim", "--mode", "idle", "--duration", "3"]);
+    let out = ChildGuard::spawn("cpr-launch", c)
+        .wait_with_timeout(Duration::from_secs(60))
+        .expect("cpr-launch ends");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "cpr-launch: {stdout}");
+    let at = |text: &str| {
+        stdout
+            .find(text)
+            .unwrap_or_else(|| panic!("no '{text}' in the launcher's output:\n{stdout}"))
+    };
+    // Configure and activate before the next node starts; deactivate before the bridge's
+    // stop signal, after the controller stopped.
+    assert!(at("[cpr-launch] bridge: configure done") < at("[cpr-launch] bridge: activate done"));
+    assert!(at("[cpr-launch] bridge: activate done") < at("[cpr-launch] starting state-publisher"));
+    assert!(at("[cpr-launch] controller stopped") < at("[cpr-launch] bridge: deactivate done"));
+    assert!(at("[cpr-launch] bridge: deactivate done") < at("[cpr-launch] bridge stopped"));
+    assert!(stdout.contains("lifecycle: Deactivate done"), "{stdout}");
 }

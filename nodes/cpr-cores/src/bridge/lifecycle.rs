@@ -427,7 +427,10 @@ impl Work {
 
     /// One poll at `now` with what the serial thread reports.
     pub fn poll(&mut self, now: f64, seen: &Observation) -> Progress {
-        let late = !(now - self.started < self.timeout_s);
+        // A NaN time counts as late: never waited on forever.
+        let late = (now - self.started)
+            .partial_cmp(&self.timeout_s)
+            .is_none_or(|o| o != std::cmp::Ordering::Less);
         match self.callback {
             Callback::Configure => {
                 if seen.port_open && seen.watchdog_configured {

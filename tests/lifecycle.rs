@@ -167,7 +167,7 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
 
     // activate under an e-stop: refused by the callback (activate_failure), still inactive,
     // the drive never enabled.
-    let held = estop(&stack, true, 4.0);
+    let held = estop(&stack, true, 6.0);
     transition(&stack, 3, false, "activating", "inactive");
     stays_off(
         &stack,

@@ -617,6 +617,8 @@ impl Reporter {
                 Level::Ok,
                 format!("disabled (lifecycle state {})", state.label()),
             )
+        } else if state == LifecycleState::Activating && !enabled {
+            (Level::Ok, "activating: enabling the drive".to_string())
         } else if requested && !enabled && waiting {
             let text = format!("{grace_text}: {}", drive_summary(&r, &last_error));
             info[2] = Some(text.clone());

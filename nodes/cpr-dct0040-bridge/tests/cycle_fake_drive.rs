@@ -1,7 +1,9 @@
 //! The serial I/O loop against a small fake drive on a pty pair (no DDS, no simulator):
 //! set-up sequence, command flow and saturation, staleness, e-stop, garbage and CRC
-//! errors, timeouts, unplugging and reconnect with backoff.
+//! errors, timeouts, unplugging and reconnect with backoff; the lifecycle's demands (port,
+//! enable, torque gate).
 
+use cpr_cores::bridge::lifecycle::DriveDemand;
 use cpr_dct0040_bridge::cycle::CycleLoop;
 use cpr_dct0040_bridge::shared::{lock, CommandSlot, Shared};
 use cpr_dct0040_bridge::BridgeConfig;
@@ -167,6 +169,12 @@ impl Harness {
     /// Starts the loop. The port "path" is a plain file the test can delete (unplugging);
     /// the first `fail_opens` opens fail.
     fn start(label: &str, config: BridgeConfig, fail_opens: u32) -> Harness {
+        let shared = Shared::new(config.torque_limit, config.auto_enable);
+        Harness::start_with(label, config, fail_opens, shared)
+    }
+
+    /// As [`Harness::start`], with the shared flags given (e.g. a managed bridge's).
+    fn start_with(label: &str, config: BridgeConfig, fail_opens: u32, shared: Shared) -> Harness {
         let dir = tempdir::Dir::new(label);
         let path = dir.0.join("port");
         std::fs::write(&path, b"").unwrap();
@@ -176,7 +184,7 @@ impl Harness {
             timeout: Duration::from_millis(20),
             ..config
         };
-        let shared = Arc::new(Shared::new(config.torque_limit, config.auto_enable));
+        let shared = Arc::new(shared);
         let logs: Arc<Mutex<Vec<Arc<FakeLog>>>> = Arc::default();
         let opens = Arc::new(AtomicU32::new(0));
         let thread = {
@@ -503,4 +511,97 @@ fn disabled_without_auto_enable_reads_state_only() {
         .iter()
         .all(|(_, r)| !matches!(r, Request::Enable | Request::SetTorques { .. })));
     assert!(requests.iter().any(|(_, r)| *r == Request::ReadState));
+}
+
+#[test]
+fn lifecycle_demands_open_enable_and_gate_the_torque_in_order() {
+    // Commands never go stale here: the gate, not staleness, must zero them.
+    let config = BridgeConfig {
+        command_timeout_cycles: 100_000,
+        ..BridgeConfig::default()
+    };
+    let shared = Shared::unconfigured(config.torque_limit);
+    let h = Harness::start_with("lifecycle", config, 0, shared);
+    let c = &h.shared.control;
+    h.command([0.1, 0.1, 0.1]);
+    // Unconfigured: the port is never opened.
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(h.opens.load(Ordering::Acquire), 0);
+
+    // Configure: opened at once, watchdog configured, the drive neither enabled nor commanded.
+    c.apply_demand(DriveDemand::OPEN);
+    h.wait_for("configured", Duration::from_secs(2), || {
+        let r = *lock(&h.shared.report);
+        r.connected && r.configured
+    });
+    std::thread::sleep(Duration::from_millis(50));
+    let requests = |h: &Harness| -> Vec<Request> {
+        h.log()
+            .requests
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|(_, r)| *r)
+            .collect()
+    };
+    let seen = requests(&h);
+    assert!(
+        matches!(seen[0], Request::ConfigureWatchdog { .. }),
+        "{seen:?}"
+    );
+    assert!(
+        seen.iter()
+            .all(|r| !matches!(r, Request::Enable | Request::SetTorques { .. })),
+        "{seen:?}"
+    );
+
+    // Activating: enabled, zero torque although a command is there.
+    c.enable_requested.store(true, Ordering::Release);
+    c.apply_demand(DriveDemand::ENABLED_ZERO);
+    h.wait_for("enabled", Duration::from_secs(2), || {
+        lock(&h.shared.report).drive_status == Some(StatusBits::ENABLED.bits())
+    });
+    h.wait_for("a SetTorques", Duration::from_secs(1), || {
+        h.last_torques().is_some()
+    });
+    assert_eq!(h.last_torques(), Some([0.0; 3]));
+
+    // Active: the command goes out.
+    c.apply_demand(DriveDemand::RUNNING);
+    h.wait_for("the commanded torque", Duration::from_secs(1), || {
+        h.last_torques() == Some([0.1; 3])
+    });
+
+    // Deactivate: zero torque confirmed sent, then disable; the last torque before the
+    // Disable is zero.
+    let generation = c.apply_demand(DriveDemand::ENABLED_ZERO);
+    h.wait_for("zero torque sent", Duration::from_secs(1), || {
+        lock(&h.shared.report).torque_generation_sent >= generation
+    });
+    c.apply_demand(DriveDemand::OPEN);
+    h.wait_for("disabled", Duration::from_secs(1), || {
+        lock(&h.shared.report).drive_status == Some(StatusBits::EMPTY.bits())
+    });
+    let seen = requests(&h);
+    let disable = seen.iter().rposition(|r| *r == Request::Disable).unwrap();
+    let before = seen[..disable].iter().rev().find_map(|r| match r {
+        Request::SetTorques { torques_nm } => Some(*torques_nm),
+        _ => None,
+    });
+    assert_eq!(before, Some([0.0; 3]), "{seen:?}");
+    assert!(
+        seen[disable..]
+            .iter()
+            .all(|r| !matches!(r, Request::SetTorques { .. } | Request::Enable)),
+        "{seen:?}"
+    );
+
+    // Cleanup: the port closed, and not opened again.
+    c.apply_demand(DriveDemand::CLOSED);
+    h.wait_for("closed", Duration::from_secs(1), || {
+        !lock(&h.shared.report).connected
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(h.opens.load(Ordering::Acquire), 1);
+    assert_eq!(lock(&h.shared.report).reconnects, 0);
 }

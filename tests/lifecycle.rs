@@ -122,9 +122,32 @@ fn estop(stack: &Stack, value: bool, hold_s: f64) -> ChildGuard {
 /// platform to the top of its travel (away from where a patient would be).
 const EFFORT: &str = r#"{"layout":{"dim":[],"data_offset":0},"data":[0.01,0.01,0.01]}"#;
 
+/// One command on the simulator's control socket (e.g. `estop on`, the drive's hardware
+/// e-stop input); its one-line answer.
+fn sim_control(stack: &Stack, command: &str) -> String {
+    use std::io::{BufRead, BufReader, Write};
+    let mut stream = std::os::unix::net::UnixStream::connect(stack.run_dir.join("control.sock"))
+        .expect("the simulator's control socket");
+    stream
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .expect("timeout");
+    writeln!(stream, "{command}").expect("write");
+    let mut line = String::new();
+    BufReader::new(stream).read_line(&mut line).expect("answer");
+    line.trim().to_string()
+}
+
 #[test]
 fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
-    let mut stack = Stack::start("lifecycle", &[], &[("bridge", &["-p", "managed:=true"])]);
+    // A 1 s transition timeout: the failed activate below waits that long for the drive.
+    let mut stack = Stack::start(
+        "lifecycle",
+        &[],
+        &[(
+            "bridge",
+            &["-p", "managed:=true", "-p", "transition_timeout:=1.0"],
+        )],
+    );
     stack.kill("controller");
     let mut c = stack.ns.command(binary("cpr-probe"));
     c.args([
@@ -213,6 +236,18 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
         "inactive after deactivate",
         Duration::from_millis(500),
     );
+
+    // A drive that does not enable (its hardware e-stop input): activate fails after the
+    // timeout and leaves it disabled; once the input is released, activate clears the
+    // drive's latched fault and enables it.
+    assert_eq!(sim_control(&stack, "estop on"), "ok");
+    transition(&stack, 3, false, "activating", "inactive");
+    stays_off(
+        &stack,
+        "inactive after a failed activate",
+        Duration::from_millis(300),
+    );
+    assert_eq!(sim_control(&stack, "estop off"), "ok");
 
     // Active again, then an e-stop: the drive is disabled although the node stays active
     // (the bridge's latch holds it until estop false and ~/enable true).
@@ -313,4 +348,52 @@ fn cpr_launch_configures_activates_and_deactivates_the_bridge() {
     assert!(at("[cpr-launch] controller stopped") < at("[cpr-launch] bridge: deactivate done"));
     assert!(at("[cpr-launch] bridge: deactivate done") < at("[cpr-launch] bridge stopped"));
     assert!(stdout.contains("lifecycle: Deactivate done"), "{stdout}");
+}
+
+#[test]
+fn a_configure_that_cannot_open_the_port_fails_and_stays_unconfigured() {
+    let ns = NetNs::new("lifecycle-noport");
+    let mut c = ns.command(binary("cpr-dct0040-bridge"));
+    c.args([
+        "--ros-args",
+        "-p",
+        "managed:=true",
+        "-p",
+        "transition_timeout:=1.0",
+    ])
+    .args(["-p", "port:=/nonexistent/dct0040"]);
+    let bridge = ChildGuard::spawn("bridge", c);
+    let mut peer = python_peer(&ns, "cyclone_peer.py");
+    peer.args(["lifecycle", BRIDGE, "--transition", "1", "--get"]);
+    let out = ChildGuard::spawn("cyclone lifecycle", peer)
+        .wait_with_timeout(Duration::from_secs(60))
+        .expect("cyclone_peer.py lifecycle answered");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let out: Value = stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .unwrap_or_else(|| panic!("no JSON: {stdout}"));
+    assert_eq!(out["results"][0]["success"], false, "{out}");
+    let events: Vec<u64> = out["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|e| e["transition"][0].as_u64())
+        .collect();
+    assert_eq!(events, [1, 11], "configure, then its failure: {out}");
+    assert_eq!(
+        out["state"],
+        serde_json::json!([1, "unconfigured"]),
+        "{out}"
+    );
+    bridge.signal(2);
+    let log = bridge
+        .wait_with_timeout(Duration::from_secs(10))
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .unwrap_or_default();
+    assert!(
+        log.contains("Configure failed: the port did not open"),
+        "the bridge names why:\n{log}"
+    );
 }

@@ -9,7 +9,7 @@
 //! | [`trajectory`] | cpr-trajectory | CPR compressions, eq 33, phases, services, teleop |
 //! | [`ik`] | cpr-ik | task setpoint → joint setpoint (eq 1–5), FK of the measurements |
 //! | [`controller`] | cpr-controller | computed torque (eq 28–31) with the load observer |
-//! | [`bridge`] | cpr-dct0040-bridge | the drive session: set-up, e-stop, staleness, saturation |
+//! | [`bridge`] | cpr-dct0040-bridge | the drive session: set-up, e-stop, staleness, saturation; the managed node's state machine |
 //! | [`supervisor`] | cpr-supervisor | liveness, force, depth, tracking → latched e-stop |
 //! | [`observer`] | (controller, supervisor) | the one load observer |
 //! | [`load_model`] | (controller) | the chest identified on line, for the load feed-forward |

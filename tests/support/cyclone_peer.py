@@ -40,6 +40,12 @@ talks to our nodes with ROS 2 type and topic names.
                                                    # /cpr/joint_states for S s: the rate of
                                                    # /clock per wall second, and each joint
                                                    # state's stamp against the /clock of then
+    cyclone_peer.py lifecycle NODE [--transition ID ...] [--get] [--available] [--graph]
+                                                   # lifecycle_msgs ChangeState (each ID in turn),
+                                                   # GetState, GetAvailableTransitions and
+                                                   # GetTransitionGraph of NODE (/ns/name), with
+                                                   # the TransitionEvents seen on
+                                                   # NODE/transition_event meanwhile
     cyclone_peer.py endpoints TOPIC [--timeout S]  # readers and writers of a DDS topic (e.g.
                                                    # rt/cpr/joint_states) from the DCPSPublication
                                                    # and DCPSSubscription builtin topics, with
@@ -79,7 +85,9 @@ from cyclonedds.util import duration  # noqa: E402
 from make_fixtures import (  # noqa: E402
     Bool, Clock, Compress_FeedbackMessage, Compress_Goal, Compress_SendGoal_Request, CprStatus, GoalInfo,
     GoalStatusArray, Header, JointSetpoint, JointState, Log, Point, PointStamped, TaskSetpoint, Time,
-    UUID, Vector3)
+    TransitionEvent, UUID, Vector3)
+from make_fixtures import State as LifecycleState  # noqa: E402
+from make_fixtures import Transition as LifecycleTransition  # noqa: E402
 
 POINT = dict(x=0.0125, y=-0.025, z=-0.11875)
 FRAME = "cpr_base"
@@ -557,6 +565,115 @@ def params(node, describe, get, types, list_all, assignments, timeout_s):
     return 0 if out["ok"] else 1
 
 
+@dataclass
+@annotate.final
+class TransitionDescription(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionDescription_"):
+    transition: LifecycleTransition
+    start_state: LifecycleState
+    goal_state: LifecycleState
+
+
+@dataclass
+@annotate.final
+class ChangeState_Request(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
+    transition: LifecycleTransition
+
+
+@dataclass
+@annotate.final
+class ChangeState_Response(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
+    success: bool
+
+
+@dataclass
+@annotate.final
+class GetState_Request(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+@annotate.final
+class GetState_Response(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
+    current_state: LifecycleState
+
+
+@dataclass
+@annotate.final
+class GetAvailableTransitions_Request(IdlStruct,
+                                      typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+@annotate.final
+class GetAvailableTransitions_Response(IdlStruct,
+                                       typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Response_"):
+    available_transitions: sequence[TransitionDescription]
+
+
+def lifecycle_json(x):
+    return [x.id, x.label]
+
+
+def lifecycle(node, transitions, get, available, graph, timeout_s):
+    """Calls NODE's lifecycle services as rclcpp_lifecycle serves them, one ChangeState per
+    transition id in order, and collects NODE/transition_event (reliable, volatile, keep last
+    10: rcl_lifecycle's publisher) from before the first call to 0.5 s after the last."""
+    dp = participant()
+    out = {"ok": True, "results": [], "events": []}
+    events = DataReader(dp, Topic(dp, f"rt{node}/transition_event", TransitionEvent),
+                        qos=reliable(depth=100))
+    deadline = time.monotonic() + timeout_s
+    while events.get_subscription_matched_status().current_count < 1:
+        if time.monotonic() > deadline:
+            out["ok"] = False
+            out["error"] = "no transition_event writer matched"
+            break
+        time.sleep(0.01)
+
+    def drain():
+        for e in events.take(N=100):
+            out["events"].append({"transition": lifecycle_json(e.transition),
+                                  "start": lifecycle_json(e.start_state),
+                                  "goal": lifecycle_json(e.goal_state),
+                                  "timestamp": e.timestamp})
+
+    for tid in transitions:
+        reply = call_service(dp, f"{node}/change_state", ChangeState_Request, ChangeState_Response,
+                             ChangeState_Request(transition=LifecycleTransition(id=tid, label="")),
+                             timeout_s)
+        out["results"].append({"id": tid, "success": None if reply is None else reply.success})
+        if reply is None:
+            out["ok"] = False
+        drain()
+    if get:
+        reply = call_service(dp, f"{node}/get_state", GetState_Request, GetState_Response,
+                             GetState_Request(structure_needs_at_least_one_member=0), timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out["state"] = lifecycle_json(reply.current_state)
+    for wanted, service in [(available, "get_available_transitions"), (graph, "get_transition_graph")]:
+        if not wanted:
+            continue
+        reply = call_service(dp, f"{node}/{service}", GetAvailableTransitions_Request,
+                             GetAvailableTransitions_Response,
+                             GetAvailableTransitions_Request(structure_needs_at_least_one_member=0),
+                             timeout_s)
+        if reply is None:
+            out["ok"] = False
+        else:
+            out[service] = [{"transition": lifecycle_json(d.transition), "start": lifecycle_json(d.start_state),
+                             "goal": lifecycle_json(d.goal_state)} for d in reply.available_transitions]
+    if transitions:
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            drain()
+            time.sleep(0.02)
+    print(json.dumps(out), flush=True)
+    return 0 if out["ok"] else 1
+
+
 def rosout_qos():
     """rcl's rcl_qos_profile_rosout_default (Jazzy): reliable, transient local, keep last 1000,
     lifespan 10 s."""
@@ -838,6 +955,13 @@ def main():
     c.add_argument("--timeout", type=float, default=30.0)
     st = sub.add_parser("sim-time")
     st.add_argument("--duration", type=float, default=3.0)
+    lc = sub.add_parser("lifecycle")
+    lc.add_argument("node")
+    lc.add_argument("--transition", nargs="+", type=int, default=[])
+    lc.add_argument("--get", action="store_true")
+    lc.add_argument("--available", action="store_true")
+    lc.add_argument("--graph", action="store_true")
+    lc.add_argument("--timeout", type=float, default=10.0)
     n = sub.add_parser("endpoints")
     n.add_argument("topic")
     n.add_argument("--timeout", type=float, default=10.0)
@@ -863,6 +987,10 @@ def main():
         return compress(goal, args.cancel_after, args.timeout)
     if args.command == "sim-time":
         return sim_time(args.duration)
+    if args.command == "lifecycle":
+        if any(not 0 <= t <= 255 for t in args.transition):
+            parser.error("a transition id is 0..255 (lifecycle_msgs/msg/Transition)")
+        return lifecycle(args.node, args.transition, args.get, args.available, args.graph, args.timeout)
     if args.command == "endpoints":
         return endpoints(args.topic, args.timeout)
     if args.command == "flood":

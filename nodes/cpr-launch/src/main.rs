@@ -21,6 +21,7 @@
 //! (nodes/cpr-dct0040-bridge/src/composed.rs).
 
 mod launch_file;
+mod lifecycle;
 mod restart;
 mod supervisor;
 
@@ -417,6 +418,25 @@ mod tests {
                 let composed = format!("cpr_controller:use_sim_time:={value}");
                 assert!(bridge.args.contains(&composed), "{:?}", bridge.args);
             }
+        }
+    }
+
+    #[test]
+    fn the_bridge_is_started_managed_and_driven_by_the_launcher() {
+        for form in ["separate", "composed"] {
+            let launch = sim_launch(form);
+            let bridge = launch.nodes.iter().find(|n| n.name == "bridge").unwrap();
+            assert!(bridge.args.contains(&"managed:=true".to_string()));
+            assert_eq!(bridge.lifecycle.as_deref(), Some("/cpr/cpr_dct0040_bridge"));
+            // The only managed node.
+            assert_eq!(
+                launch
+                    .nodes
+                    .iter()
+                    .filter(|n| n.lifecycle.is_some())
+                    .count(),
+                1
+            );
         }
     }
 }

@@ -165,9 +165,13 @@ pub fn forward_dds_log(logger: &Logger) {
 /// - /clock seen with two types: ros2-client 0.12's spinner reads /clock as
 ///   builtin_interfaces/Time in every node, while /clock is rosgraph_msgs/Clock (the
 ///   simulator's, cpr-play's, every ROS 2 publisher's). The nodes' own /clock reader
-///   (`use_sim_time`) has the right type; the two types have the same CDR layout.
+///   (`use_sim_time`) has the right type; the two types have the same CDR layout;
+/// - a service request without the related-sample-identity inline QoS (ros2-client's own
+///   clients, Cyclone DDS's Python binding): the server answers it under the request's own
+///   sample identity, as RPC over DDS's enhanced mapping defines.
 fn benign(text: &str) -> bool {
     text.contains("Message size = ")
+        || text.contains("related_sample_identity missing")
         || (text.contains("Inconsistent topic update")
             && text.contains("rosgraph_msgs::msg::dds_::Clock_")
             && text.contains("builtin_interfaces::msg::dds_::Time_"))
@@ -257,4 +261,29 @@ impl log::Log for DdsLogForwarder {
     }
 
     fn flush(&self) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::benign;
+
+    #[test]
+    fn library_reports_that_are_no_fault_of_the_node_are_not_forwarded() {
+        assert!(benign(
+            "ros2_client::service::wrappers: RequestWrapper::unwrap: related_sample_identity \
+             missing. Using sample_identity = RmwRequestId { .. }"
+        ));
+        assert!(benign(
+            "rustdds::discovery::discovery_db: Inconsistent topic update from GUID {..}: type \
+             was: \"rosgraph_msgs::msg::dds_::Clock_\" new type: \
+             \"builtin_interfaces::msg::dds_::Time_\""
+        ));
+        // A real type conflict on another topic is forwarded.
+        assert!(!benign(
+            "rustdds::discovery::discovery_db: Inconsistent topic update from GUID {..}: type \
+             was: \"sensor_msgs::msg::dds_::JointState_\" new type: \
+             \"std_msgs::msg::dds_::String_\""
+        ));
+        assert!(!benign("rustdds: Writer refused a match: incompatible QoS"));
+    }
 }

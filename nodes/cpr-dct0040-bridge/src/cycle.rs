@@ -73,6 +73,7 @@ pub fn spawn(
         .spawn(move || {
             set_timer_slack();
             let mut warnings: Vec<String> = set_realtime(realtime_priority).into_iter().collect();
+            warnings.extend(set_affinity(&config.cpu_affinity));
             if config.lock_memory {
                 warnings.extend(lock_memory());
             }
@@ -160,6 +161,28 @@ fn set_realtime(priority: i32) -> Option<String> {
             std::io::Error::from_raw_os_error(rc)
         ))
     }
+}
+
+/// Pins the calling thread to `cpus` (`cpu_affinity`; empty: leaves it alone); `None` on
+/// success, else the warning line.
+fn set_affinity(cpus: &[usize]) -> Option<String> {
+    if cpus.is_empty() {
+        return None;
+    }
+    // SAFETY: cpu_set_t is plain data; zeroed is the empty set.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for &cpu in cpus {
+        // SAFETY: cpu < MAX_CPUS (config), the bit count of cpu_set_t.
+        unsafe { libc::CPU_SET(cpu, &mut set) };
+    }
+    // SAFETY: pid 0 is the calling thread; set is a valid cpu_set_t of the size given.
+    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
+    (rc != 0).then(|| {
+        format!(
+            "cpu_affinity {cpus:?}: refused ({}); the serial thread runs on any CPU",
+            std::io::Error::last_os_error()
+        )
+    })
 }
 
 /// Precise sleeps: the default 50 µs timer slack is a twentieth of a 1 kHz period.
@@ -705,5 +728,43 @@ impl<P: Port> CycleLoop<P> {
     fn shutdown(&mut self) {
         self.zero_and_disable();
         self.publish_report(true);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::set_affinity;
+
+    /// The CPUs the calling thread may run on.
+    fn allowed() -> Vec<usize> {
+        // SAFETY: cpu_set_t is plain data; sched_getaffinity fills it for the calling thread.
+        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+        let rc =
+            unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+        assert_eq!(rc, 0);
+        // SAFETY: cpu < the bit count of cpu_set_t.
+        (0..1024)
+            .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
+            .collect()
+    }
+
+    #[test]
+    fn cpu_affinity_pins_the_thread_and_a_cpu_the_host_lacks_is_a_warning() {
+        std::thread::spawn(|| {
+            let before = allowed();
+            assert_eq!(set_affinity(&[]), None);
+            assert_eq!(allowed(), before);
+            let cpu = before[0];
+            assert_eq!(set_affinity(&[cpu]), None);
+            assert_eq!(allowed(), [cpu]);
+            let warning = set_affinity(&[1023]).expect("no such CPU: refused");
+            assert!(
+                warning.contains("cpu_affinity [1023]: refused"),
+                "{warning}"
+            );
+            assert_eq!(allowed(), [cpu]);
+        })
+        .join()
+        .unwrap();
     }
 }

@@ -99,6 +99,8 @@ pub struct BridgeConfig {
     pub managed: bool,
     /// How long configure and activate wait for the drive before they fail.
     pub transition_timeout: Duration,
+    /// The CPUs the serial thread may run on (`sched_setaffinity`); empty: any.
+    pub cpu_affinity: Vec<usize>,
 }
 
 impl Default for BridgeConfig {
@@ -124,6 +126,7 @@ impl Default for BridgeConfig {
             lock_memory: false,
             managed: false,
             transition_timeout: Duration::from_secs(3),
+            cpu_affinity: Vec::new(),
         }
     }
 }
@@ -225,6 +228,12 @@ pub fn declarations() -> Vec<ParameterDeclaration> {
                 "where the controller runs: separate (the cpr-controller process, over DDS) | \
                  composed (in the serial thread: the torque of each State reply is the next \
                  SetTorques, no DDS hop; serves /cpr/cpr_controller from this process)",
+            )
+            .read_only(),
+        ParameterDeclaration::new("cpu_affinity", Vec::<i64>::new())
+            .description(
+                "the CPUs the serial thread may run on, e.g. [1] (sched_setaffinity; a warning \
+                 when refused); empty: any CPU",
             )
             .read_only(),
         ParameterDeclaration::new("lock_memory", d.lock_memory)
@@ -386,6 +395,31 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
     if transition_timeout.is_zero() {
         return Err("parameter 'transition_timeout': must be positive".into());
     }
+    let cpu_affinity = match get("cpu_affinity") {
+        None => d.cpu_affinity.clone(),
+        Some(ParamValue::IntegerArray(cpus)) => {
+            let mut out = Vec::with_capacity(cpus.len());
+            for &cpu in &cpus {
+                let Some(c) = usize::try_from(cpu).ok().filter(|c| *c < MAX_CPUS) else {
+                    return Err(format!(
+                        "parameter 'cpu_affinity': CPU {cpu} is not in 0..{MAX_CPUS}"
+                    ));
+                };
+                if out.contains(&c) {
+                    return Err(format!(
+                        "parameter 'cpu_affinity': CPU {cpu} is listed twice"
+                    ));
+                }
+                out.push(c);
+            }
+            out
+        }
+        Some(v) => {
+            return Err(format!(
+                "parameter 'cpu_affinity': {v:?} is not a list of CPU numbers"
+            ))
+        }
+    };
     Ok(BridgeConfig {
         port,
         baud_rate,
@@ -407,8 +441,12 @@ pub fn from_lookup(get: impl Fn(&str) -> Option<ParamValue>) -> Result<BridgeCon
         lock_memory,
         managed,
         transition_timeout,
+        cpu_affinity,
     })
 }
+
+/// CPU numbers `cpu_affinity` may name (the size of Linux's `cpu_set_t`).
+pub const MAX_CPUS: usize = 1024;
 
 #[cfg(test)]
 mod tests {
@@ -461,6 +499,18 @@ mod tests {
                 .startup_grace,
             Duration::from_millis(500)
         );
+        assert_eq!(
+            with(&[("cpu_affinity", vec![1i64, 0].into())])
+                .unwrap()
+                .cpu_affinity,
+            [1, 0]
+        );
+        for bad in [vec![-1i64], vec![1024], vec![1, 1]] {
+            let e = with(&[("cpu_affinity", bad.clone().into())]).unwrap_err();
+            assert!(e.contains("'cpu_affinity'"), "{bad:?}: {e}");
+        }
+        let e = with(&[("cpu_affinity", 1i64.into())]).unwrap_err();
+        assert!(e.contains("not a list of CPU numbers"), "{e}");
     }
 
     #[test]

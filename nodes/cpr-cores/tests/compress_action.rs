@@ -7,8 +7,9 @@
 //! of an average chest under the start position, as a perfect loop would report.
 
 use cpr_cores::trajectory::{
-    CompressAction, Request, ResultAnswer, TrajectoryCore, TrajectoryParams,
+    max_stroke_depth, CompressAction, Request, ResultAnswer, TrajectoryCore, TrajectoryParams,
 };
+use cpr_model::feasibility::check_position;
 use cpr_model::RobotModel;
 use cpr_msgs::action_msgs::{CancelGoalRequest, CancelGoalResponse, GoalInfo, GoalStatus};
 use cpr_msgs::builtin_interfaces::Time;
@@ -50,16 +51,21 @@ impl Run {
     }
 
     fn idle() -> Run {
+        Run::idle_at(START)
+    }
+
+    /// IDLE with the platform at rest at height `z`.
+    fn idle_at(z: f64) -> Run {
         let mut core =
             TrajectoryCore::new(RobotModel::prototype(), TrajectoryParams::default()).unwrap();
-        core.platform_position(0.0, Vector3::new(0.0, 0.0, START));
+        core.platform_position(0.0, Vector3::new(0.0, 0.0, z));
         core.controller_state(0.0, 0.0, false);
         core.step(0.0);
         Run {
             core,
             action: CompressAction::new(),
             t: DT,
-            z: START,
+            z,
             loop_alive: true,
             feedback_counts: Vec::new(),
             ended: None,
@@ -314,4 +320,77 @@ fn a_goal_takes_over_a_running_session_and_counts_from_its_acceptance() {
     let (status, result) = run.result(1);
     assert_eq!(status, GoalStatus::STATUS_SUCCEEDED, "{result:?}");
     assert!((3..=4).contains(&result.compressions_done), "{result:?}");
+}
+
+fn cancel(run: &mut Run, n: u8) -> i8 {
+    run.action
+        .cancel(
+            run.t,
+            &CancelGoalRequest {
+                goal_info: GoalInfo {
+                    goal_id: id(n),
+                    stamp: Time::default(),
+                },
+            },
+            &mut run.core,
+        )
+        .return_code
+}
+
+#[test]
+fn a_goal_already_canceling_or_completing_its_count_cannot_be_canceled() {
+    // Canceling twice: the second is rejected (as rcl: CANCELING is not cancelable).
+    let mut run = Run::locked();
+    assert!(run.goal(1, count_goal(100)));
+    run.run(3.0);
+    assert_eq!(cancel(&mut run, 1), CancelGoalResponse::ERROR_NONE);
+    assert_eq!(cancel(&mut run, 1), CancelGoalResponse::ERROR_REJECTED);
+    run.run(30.0);
+    assert_eq!(run.result(1).0, GoalStatus::STATUS_CANCELED);
+
+    // Count reached, last stroke and retract under way: a cancel is rejected, the goal
+    // succeeds.
+    let mut run = Run::locked();
+    assert!(run.goal(2, count_goal(3)));
+    while run.core.driver().phase().name() != "STOPPED" && run.t < 30.0 {
+        run.run(run.t + 0.01);
+    }
+    assert!(run.ended.is_none(), "the goal ended before its retract");
+    assert_eq!(cancel(&mut run, 2), CancelGoalResponse::ERROR_REJECTED);
+    run.run(30.0);
+    let (status, result) = run.result(2);
+    assert_eq!(status, GoalStatus::STATUS_SUCCEEDED, "{result:?}");
+}
+
+#[test]
+fn a_goal_refused_at_start_leaves_the_settings_as_they_were() {
+    // A reachable start position so low that a 55 mm stroke does not fit below it (the
+    // first such height, 1 mm steps down from the chest): `start` refuses.
+    let model = RobotModel::prototype();
+    let min_ci = TrajectoryParams::default().min_conditioning_index;
+    let low = (0..200)
+        .map(|k| Vector3::new(0.0, 0.0, START - k as f64 * 1e-3))
+        .find(|p| {
+            check_position(&model, p, min_ci).is_ok()
+                && max_stroke_depth(&model, p, min_ci, 0.1) < 0.055
+        })
+        .expect("a low start position");
+    let mut run = Run::idle_at(low.z);
+    run.core.request(run.t, Request::Adjust).unwrap();
+    run.core.request(run.t, Request::LockStart).unwrap();
+    let before = run.core.driver().settings();
+    let goal = CompressGoal {
+        rate_per_min: 115.0,
+        depth_m: 0.055,
+        ..count_goal(5)
+    };
+    assert!(run.goal(1, goal));
+    let (status, result) = run.result(1);
+    assert_eq!(status, GoalStatus::STATUS_ABORTED, "{result:?}");
+    assert!(
+        result.reason.starts_with("refused: start refused"),
+        "{result:?}"
+    );
+    assert_eq!(run.core.driver().settings(), before);
+    assert_eq!(run.core.driver().phase().name(), "ADJUST");
 }

@@ -99,6 +99,21 @@ fn default_variables(run_dir: &str) -> BTreeMap<String, String> {
     ])
 }
 
+/// `${speed}` and `${use_sim_time}` from `--speed` and `--use-sim-time`: a speed other than 1
+/// is simulated time (the nodes must follow the simulator's /clock); sim time once set stays.
+fn sim_time_variables(
+    variables: &mut BTreeMap<String, String>,
+    speed: Option<f64>,
+    use_sim_time: bool,
+) {
+    if let Some(x) = speed {
+        variables.insert("speed".into(), format!("{x:?}"));
+    }
+    if use_sim_time || speed.is_some_and(|x| x != 1.0) {
+        variables.insert("use_sim_time".into(), "true".into());
+    }
+}
+
 /// The values of `--controller`.
 const CONTROLLER_FORMS: [&str; 2] = ["separate", "composed"];
 
@@ -168,9 +183,7 @@ fn main() {
             use_sim_time,
         } => {
             controller_variables(&mut variables, &controller);
-            variables.insert("speed".into(), format!("{speed:?}"));
-            let sim_time = use_sim_time || speed != 1.0;
-            variables.insert("use_sim_time".into(), sim_time.to_string());
+            sim_time_variables(&mut variables, Some(speed), use_sim_time);
             if let Some(port) = foxglove {
                 if record.is_none() {
                     bad_input("--foxglove needs --record DIR (the recorder serves the live view)");
@@ -256,14 +269,9 @@ fn main() {
                             .unwrap_or_else(|| bad_input("--speed needs a value"));
                         let speed = parse_speed(&value)
                             .unwrap_or_else(|e| bad_input(format!("--speed {e}")));
-                        variables.insert("speed".into(), format!("{speed:?}"));
-                        if speed != 1.0 {
-                            variables.insert("use_sim_time".into(), "true".into());
-                        }
+                        sim_time_variables(&mut variables, Some(speed), false);
                     }
-                    "--use-sim-time" => {
-                        variables.insert("use_sim_time".into(), "true".into());
-                    }
+                    "--use-sim-time" => sim_time_variables(&mut variables, None, true),
                     "--record" => {
                         let value = iter
                             .next()
@@ -419,6 +427,20 @@ mod tests {
                 assert!(bridge.args.contains(&composed), "{:?}", bridge.args);
             }
         }
+    }
+
+    #[test]
+    fn a_speed_other_than_one_is_simulated_time() {
+        let run = |speed: Option<f64>, flag: bool| {
+            let mut v = default_variables("/tmp/run");
+            sim_time_variables(&mut v, speed, flag);
+            (v["speed"].clone(), v["use_sim_time"].clone())
+        };
+        assert_eq!(run(Some(1.0), false), ("1.0".into(), "false".into()));
+        assert_eq!(run(Some(0.5), false), ("0.5".into(), "true".into()));
+        assert_eq!(run(Some(1.0), true), ("1.0".into(), "true".into()));
+        assert_eq!(run(None, true), ("1".into(), "true".into()));
+        assert_eq!(run(None, false), ("1".into(), "false".into()));
     }
 
     #[test]

@@ -22,9 +22,17 @@ use std::time::{Duration, Instant};
 /// measurements with sub-millisecond spacing, so between two /clock messages the time
 /// advances at the rate /clock advanced (simulated per wall second, measured over up to 1 s),
 /// for at most [`EXTRAPOLATION`] of wall time (or one step of /clock, if longer): a /clock
-/// that comes late does not stall the loops, and a stopped /clock stops node time within
-/// that, as it stops rcl's. Node time never goes back (a /clock behind the extrapolation
-/// holds it until it catches up).
+/// that comes late does not stall the loops. Node time never goes back (a /clock behind the
+/// extrapolation, e.g. a bag played again or a restarted simulator, holds it until it
+/// catches up).
+///
+/// Unlike rcl's, node time does not stop for good when /clock stops: after [`SILENCE`] of
+/// wall time without a newer /clock it goes on at /clock's last rate. A simulator that died
+/// or hangs would otherwise freeze every liveness and staleness rule of the stack; this way
+/// they see what stopped and act (zero torque, the supervisor's e-stop). Before the first
+/// /clock node time is 0, as rcl's: nothing moves on a clock that never started (the
+/// trajectory's time stands still), and the bridge's and the drive's watchdogs run on wall
+/// time regardless.
 #[derive(Debug)]
 pub struct SimTime {
     latest: Mutex<Option<Latest>>,
@@ -46,6 +54,8 @@ struct Latest {
 
 /// How far beyond the last /clock the time is extrapolated (wall time).
 pub const EXTRAPOLATION: Duration = Duration::from_millis(50);
+/// After this much wall time without a newer /clock, node time goes on at /clock's last rate.
+pub const SILENCE: Duration = Duration::from_millis(500);
 /// The rate of /clock is measured over at least this much wall time.
 const RATE_SPAN_MIN: Duration = Duration::from_millis(20);
 /// ... and at most this much.
@@ -106,15 +116,22 @@ impl SimTime {
     /// The simulated time (ns) of a monotonic instant; 0 before the first /clock.
     pub fn nanos_at(&self, instant: Instant) -> i64 {
         let latest = self.latest.lock().ok().and_then(|l| *l);
-        let Some(l) = latest else {
-            return self.floor_ns.load(Ordering::Acquire);
+        let t = match latest {
+            None => 0,
+            Some(l) => {
+                let since = instant.saturating_duration_since(l.arrived);
+                let rate = if l.rate > 0.0 { l.rate } else { 1.0 };
+                let ahead = (since.as_nanos() as f64 * rate) as i64;
+                if since > SILENCE {
+                    l.clock_ns + ahead
+                } else {
+                    let limit = l
+                        .step_ns
+                        .max((EXTRAPOLATION.as_nanos() as f64 * l.rate) as i64);
+                    l.clock_ns + ahead.clamp(0, limit)
+                }
+            }
         };
-        let since = instant.saturating_duration_since(l.arrived).as_nanos() as f64;
-        let limit = l
-            .step_ns
-            .max((EXTRAPOLATION.as_nanos() as f64 * l.rate) as i64);
-        let ahead = ((since * l.rate) as i64).clamp(0, limit);
-        let t = l.clock_ns + ahead;
         self.floor_ns.fetch_max(t, Ordering::AcqRel).max(t)
     }
 
@@ -252,8 +269,18 @@ mod tests {
         assert!((held - stopped).abs() < 1_000);
         // Never back: an instant before the latest, or an older /clock.
         assert_eq!(sim.nanos_at(ms(90)), held);
-        sim.set_at(&Time::new(3, 0), ms(601));
-        assert_eq!(sim.nanos_at(ms(602)), held);
+        sim.set_at(&Time::new(3, 0), ms(600));
+        assert_eq!(sim.nanos_at(ms(600)), held);
+        // After 0.5 s of silence time goes on at the last rate (0.5): the liveness rules
+        // see that /clock stopped.
+        let on = sim.nanos_at(ms(1100));
+        assert!((on - (last + 500_000_000)).abs() < 1_000, "{on}");
+    }
+
+    #[test]
+    fn before_the_first_clock_time_is_zero_as_rcl() {
+        let sim = SimTime::new();
+        assert_eq!(sim.nanos_at(Instant::now() + Duration::from_secs(5)), 0);
     }
 
     #[test]

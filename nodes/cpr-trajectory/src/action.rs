@@ -27,6 +27,9 @@ use serde::Serialize;
 
 /// The action's name, relative to the node's namespace.
 pub const ACTION_NAME: &str = "compress";
+/// `get_result` requests kept waiting for running goals; the oldest is dropped beyond this
+/// (its client times out).
+pub const MAX_WAITING_RESULTS: usize = 64;
 
 type Server = ActionServer<Wire<CompressGoal>, Wire<CompressResult>, Wire<CompressFeedback>>;
 
@@ -117,7 +120,13 @@ impl CompressServer {
             };
             match self.goals.result(&goal_id) {
                 ResultAnswer::Now(status, result) => self.send_result(id, status, result),
-                ResultAnswer::Pending => self.waiting.push((id, goal_id)),
+                ResultAnswer::Pending => {
+                    // Bounded: a client asking again and again must not grow the node.
+                    if self.waiting.len() >= MAX_WAITING_RESULTS {
+                        self.waiting.remove(0);
+                    }
+                    self.waiting.push((id, goal_id));
+                }
             }
         }
     }

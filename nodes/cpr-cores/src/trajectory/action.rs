@@ -234,6 +234,7 @@ impl CompressAction {
                 current.name()
             ));
         }
+        let before = (core.driver().mode(), core.driver().settings());
         core.run_settings(now, mode, rate, depth)?;
         let (n, d) = (goal.compressions, goal.duration_s);
         let limits = match (n > 0, d > 0.0) {
@@ -250,7 +251,11 @@ impl CompressAction {
             s.depth * 1e3
         );
         if core.driver().phase() == Phase::Adjust {
-            core.request(now, Request::Start)?;
+            if let Err(why) = core.request(now, Request::Start) {
+                // A refused goal leaves the session as it found it.
+                core.restore_settings(now, before.0, before.1);
+                return Err(why);
+            }
             Ok(format!("starting {what}"))
         } else {
             Ok(format!("taking over the running session: {what}"))
@@ -273,22 +278,27 @@ impl CompressAction {
             let matches = (id.is_zero() && is_zero(&stamp))
                 || (!id.is_zero() && a.info.goal_id == id)
                 || (!is_zero(&stamp) && not_after(&a.info.stamp, &stamp));
-            if matches {
+            // As rcl: only an executing goal can be canceled (not one already canceling),
+            // and a goal whose count or duration was reached (finishing its last stroke and
+            // retracting) has completed.
+            let cancelable =
+                a.status == GoalStatus::STATUS_EXECUTING && a.stopping != Some(Ending::Completed);
+            if matches && cancelable {
                 response.goals_canceling.push(a.info);
-                if a.status != GoalStatus::STATUS_CANCELING {
-                    a.status = GoalStatus::STATUS_CANCELING;
-                    self.status_changed = true;
-                    stop = a.stopping.is_none();
-                    a.stopping = Some(Ending::Canceled);
-                }
+                a.status = GoalStatus::STATUS_CANCELING;
+                self.status_changed = true;
+                stop = a.stopping.is_none();
+                a.stopping = Some(Ending::Canceled);
             }
         }
+        let active_named =
+            !id.is_zero() && self.active.as_ref().is_some_and(|a| a.info.goal_id == id);
         if stop {
             let _ = core.request(now, Request::Stop);
         }
         response.return_code = if !response.goals_canceling.is_empty() {
             CancelGoalResponse::ERROR_NONE
-        } else if id.is_zero() {
+        } else if id.is_zero() || active_named {
             CancelGoalResponse::ERROR_REJECTED
         } else if self.finished.iter().any(|f| f.info.goal_id == id) {
             CancelGoalResponse::ERROR_GOAL_TERMINATED

@@ -274,6 +274,14 @@ impl TrajectoryCore {
         Ok(())
     }
 
+    /// Puts back a mode and settings [`TrajectoryCore::run_settings`] replaced (a goal that
+    /// was then refused).
+    pub fn restore_settings(&mut self, now: f64, mode: Mode, settings: CompressionSettings) {
+        let t = self.t(now);
+        let _ = self.driver.set_mode(t, mode.name());
+        let _ = self.driver.set_settings(settings);
+    }
+
     fn rejected(&mut self, now: f64, why: &str) {
         self.teleop_rejections += 1;
         // At most one line a second: a flood of bad input must not starve the loop.

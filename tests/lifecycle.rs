@@ -187,6 +187,30 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
     // configure: the port opens, the watchdog is configured, the drive stays disabled.
     transition(&stack, 1, true, "configuring", "inactive");
     stays_off(&stack, "inactive", Duration::from_millis(500));
+    // The commands that keep arriving are not applied, and /diagnostics says so (WARN).
+    let effort_status = stack
+        .echo(
+            "/diagnostics",
+            "diagnostic_msgs/msg/DiagnosticArray",
+            40,
+            4.0,
+        )
+        .into_iter()
+        .flat_map(|m| m["msg"]["status"].as_array().cloned().unwrap_or_default())
+        .filter(|s| {
+            s["name"]
+                .as_str()
+                .is_some_and(|n| n.contains("dct0040_bridge") && n.contains("effort commands"))
+        })
+        .last()
+        .unwrap_or(Value::Null);
+    assert_eq!(effort_status["level"], 1, "{effort_status}");
+    assert!(
+        effort_status["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("torque is not allowed")),
+        "{effort_status}"
+    );
 
     // activate under an e-stop: refused by the callback (activate_failure), still inactive,
     // the drive never enabled.

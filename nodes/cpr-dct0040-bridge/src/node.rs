@@ -523,10 +523,23 @@ impl Reporter {
                 format!("{new_rejected} effort commands rejected ({why}): zero torque"),
             )
         } else if !control.torque_allowed.load(Ordering::Acquire) {
-            (
-                Level::Ok,
-                format!("lifecycle state {}: zero torque", state.label()),
-            )
+            // Something still commands a bridge that may not apply torque: say so, the
+            // session that sends them believes it is moving the robot.
+            if !stale_now && slot.torques.iter().any(|t| *t != 0.0) {
+                (
+                    Level::Warn,
+                    format!(
+                        "lifecycle state {}: effort commands arrive but torque is not allowed \
+                         (zero torque; activate the bridge)",
+                        state.label()
+                    ),
+                )
+            } else {
+                (
+                    Level::Ok,
+                    format!("lifecycle state {}: zero torque", state.label()),
+                )
+            }
         } else if (stale_now && CommandEnd::of(slot.torques, slot.rejected) == CommandEnd::Lost)
             || new_lost > 0
         {

@@ -197,12 +197,11 @@ fn a_managed_bridge_is_configured_activated_and_deactivated_from_cyclone() {
         )
         .into_iter()
         .flat_map(|m| m["msg"]["status"].as_array().cloned().unwrap_or_default())
-        .filter(|s| {
+        .rfind(|s| {
             s["name"]
                 .as_str()
                 .is_some_and(|n| n.contains("dct0040_bridge") && n.contains("effort commands"))
         })
-        .last()
         .unwrap_or(Value::Null);
     assert_eq!(effort_status["level"], 1, "{effort_status}");
     assert!(

@@ -4,7 +4,7 @@
 //! it; the same options and seed give a bit-identical bag. No DDS: nothing here opens a
 //! participant.
 
-use cpr_integration_tests::{binary, repo_root};
+use cpr_integration_tests::{bag_report, binary, repo_root};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -135,17 +135,7 @@ fn cpr_bag_and_outside_readers_take_the_simulated_bag_as_a_recorded_one() {
     assert_eq!(summary["estop"], true, "{summary}");
 
     // cpr-bag report: the compressions the run made, at the set rate and depth.
-    let out = Command::new(binary("cpr-bag"))
-        .args(["report", "--json"])
-        .arg(&bag)
-        .output()
-        .expect("cpr-bag runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value = serde_json::from_slice(&out.stdout).expect("report --json");
+    let report = bag_report(&bag);
     let cpr = &report["cpr"];
     assert_eq!(report["bag"]["complete"], true, "{}", report["bag"]);
     let compressions = cpr["compressions"].as_u64().unwrap();

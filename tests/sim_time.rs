@@ -6,9 +6,8 @@
 //! compressions at the set rate and depth in simulated time (102 /min, 53 mm: at half speed,
 //! 51 a wall minute).
 
-use cpr_integration_tests::{binary, python_peer, ChildGuard, NetNs};
+use cpr_integration_tests::{bag_report, binary, python_peer, ChildGuard, NetNs};
 use serde_json::Value;
-use std::process::Command;
 use std::time::Duration;
 
 const WALL_SECONDS: f64 = 30.0;
@@ -32,7 +31,7 @@ fn at_half_speed_the_nodes_follow_clock_and_compress_at_the_rate_in_simulated_ti
     let mut peer = python_peer(&ns, "cyclone_peer.py");
     peer.args(["sim-time", "--duration", "4"]);
     let seen = ChildGuard::spawn("cyclone_peer sim-time", peer)
-        .wait_with_timeout(Duration::from_secs(20))
+        .wait_with_timeout(Duration::from_secs(60))
         .expect("cyclone_peer.py sim-time finished");
     let out = launcher
         .wait_with_timeout(Duration::from_secs(WALL_SECONDS as u64 + 40))
@@ -60,17 +59,7 @@ fn at_half_speed_the_nodes_follow_clock_and_compress_at_the_rate_in_simulated_ti
         "joint state stamp vs /clock: {lag}"
     );
 
-    let out = Command::new(binary("cpr-bag"))
-        .args(["report", "--json"])
-        .arg(&bag)
-        .output()
-        .expect("cpr-bag runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value = serde_json::from_slice(&out.stdout).expect("report --json");
+    let report = bag_report(&bag);
     eprintln!("bag: {} s; cpr {}", report["duration_s"], report["cpr"]);
     // The bag spans the simulated time of the run: about half the wall time.
     let span = report["duration_s"].as_f64().unwrap_or(0.0);

@@ -167,8 +167,9 @@ impl ChildGuard {
             }),
             None => {
                 eprintln!(
-                    "{} timed out; stderr:\n{}",
+                    "{} timed out; stdout:\n{}\nstderr:\n{}",
                     self.label,
+                    String::from_utf8_lossy(&stdout),
                     String::from_utf8_lossy(&stderr)
                 );
                 None
@@ -184,6 +185,22 @@ impl Drop for ChildGuard {
             let _ = child.wait();
         }
     }
+}
+
+/// `cpr-bag report --json BAG`: the review of a bag as JSON (panics with cpr-bag's stderr if
+/// it fails).
+pub fn bag_report(bag: &Path) -> serde_json::Value {
+    let out = Command::new(binary("cpr-bag"))
+        .args(["report", "--json"])
+        .arg(bag)
+        .output()
+        .expect("cpr-bag runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("report --json")
 }
 
 /// `python3` with the repository's peers; `tests/support/<script>`.

@@ -78,7 +78,7 @@ from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.types import float64, int8, int64, sequence, uint8, uint32, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
-from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.sub import DataReader, InvalidSample  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 
@@ -95,6 +95,12 @@ FRAME = "cpr_base"
 
 def participant():
     return DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+
+
+def taken(reader, most):
+    """The samples `reader` takes, without the data-less ones Cyclone hands over when a
+    writer leaves (disposed or unregistered instances)."""
+    return [m for m in reader.take(N=most) if not isinstance(m, InvalidSample)]
 
 
 def best_effort(depth=1):
@@ -151,12 +157,12 @@ def joint_interop(amplitude, timeout_s):
         point_writer.write(PointStamped(
             header=Header(stamp=Time(sec=sec, nanosec=int((now - sec) * 1e9)), frame_id=FRAME),
             point=Point(**POINT)))
-        for msg in js_reader.take(N=10):
+        for msg in taken(js_reader, 10):
             bad = check_joint_state(msg, amplitude)
             problems += bad
             if not bad:
                 seen["joint_state"] = {"name": list(msg.name), "position": list(msg.position)}
-        for msg in status_reader.take(N=10):
+        for msg in taken(status_reader, 10):
             bad = check_status(msg)
             problems += bad
             if not bad:
@@ -476,7 +482,7 @@ class ServiceCall:
         self.writer.write(request)
 
     def reply(self):
-        for reply in self.reader.take(N=1):
+        for reply in taken(self.reader, 1):
             return reply
         return None
 
@@ -556,7 +562,7 @@ def params(node, describe, get, types, list_all, assignments, timeout_s):
         out["events"] = []
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
-            for e in events.take(N=10):
+            for e in taken(events, 10):
                 if e.node == node:
                     out["events"].append({"changed": {p.name: value_json(p.value) for p in e.changed_parameters},
                                           "new": len(e.new_parameters), "deleted": len(e.deleted_parameters)})
@@ -632,7 +638,7 @@ def lifecycle(node, transitions, get, available, graph, timeout_s):
         time.sleep(0.01)
 
     def drain():
-        for e in events.take(N=100):
+        for e in taken(events, 100):
             out["events"].append({"transition": lifecycle_json(e.transition),
                                   "start": lifecycle_json(e.start_state),
                                   "goal": lifecycle_json(e.goal_state),
@@ -702,16 +708,16 @@ def builtin_endpoints(dp, topic, timeout_s, want_writers=1):
     writers, readers = {}, {}
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        for s in pubs.take(N=100):
+        for s in taken(pubs, 100):
             if s.topic_name == topic:
                 writers[str(s.key)] = endpoint_json(s)
-        for s in subs.take(N=100):
+        for s in taken(subs, 100):
             if s.topic_name == topic:
                 readers[str(s.key)] = endpoint_json(s)
         if len(writers) >= want_writers:
             # Readers of the same participant are announced together; one more round.
             time.sleep(0.3)
-            for s in subs.take(N=100):
+            for s in taken(subs, 100):
                 if s.topic_name == topic:
                     readers[str(s.key)] = endpoint_json(s)
             break
@@ -726,7 +732,7 @@ def rosout(duration_s, logger_name):
     records = []
     end = time.monotonic() + duration_s
     while time.monotonic() < end:
-        for m in reader.take(N=100):
+        for m in taken(reader, 100):
             if logger_name and m.name != logger_name:
                 continue
             records.append({"name": m.name, "level": m.level, "msg": m.msg, "file": m.file,
@@ -818,6 +824,15 @@ def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
         print(json.dumps(out), flush=True)
         return 1
     goal_id = UUID(uuid=list(os.urandom(16)))
+
+    def take_statuses():
+        """Our goal's statuses from the status lists that arrived, each change once."""
+        for array in taken(status, 10):
+            for s in array.status_list:
+                if list(s.goal_info.goal_id.uuid) == list(goal_id.uuid) and (
+                        not out["statuses"] or out["statuses"][-1] != s.status):
+                    out["statuses"].append(s.status)
+
     send_goal.send(Compress_SendGoal_Request(goal_id=goal_id, goal=goal))
     response = None
     while response is None and time.monotonic() < deadline:
@@ -832,7 +847,7 @@ def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
     if response.accepted:
         get_result.send(Compress_GetResult_Request(goal_id=goal_id))
     while response.accepted and time.monotonic() < deadline:
-        for m in feedback.take(N=100):
+        for m in taken(feedback, 100):
             if list(m.goal_id.uuid) != list(goal_id.uuid):
                 continue
             out["feedback"] += 1
@@ -840,11 +855,7 @@ def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
                                            m.feedback.compressions_done)
             if not out["phases"] or out["phases"][-1] != m.feedback.phase:
                 out["phases"].append(m.feedback.phase)
-        for array in status.take(N=10):
-            for s in array.status_list:
-                if list(s.goal_info.goal_id.uuid) == list(goal_id.uuid) and (
-                        not out["statuses"] or out["statuses"][-1] != s.status):
-                    out["statuses"].append(s.status)
+        take_statuses()
         if (cancel_after_s is not None and out["cancel"] is None
                 and time.monotonic() - accepted_at >= cancel_after_s):
             cancel.send(CancelGoal_Request(goal_info=GoalInfo(goal_id=goal_id,
@@ -867,11 +878,7 @@ def compress(goal, cancel_after_s, timeout_s, action="/cpr/compress"):
     # The terminal status, as the latched list says it after the result.
     end = time.monotonic() + 1.0
     while response.accepted and time.monotonic() < end:
-        for array in status.take(N=10):
-            for s in array.status_list:
-                if list(s.goal_info.goal_id.uuid) == list(goal_id.uuid) and (
-                        not out["statuses"] or out["statuses"][-1] != s.status):
-                    out["statuses"].append(s.status)
+        take_statuses()
         time.sleep(0.05)
     print(json.dumps(out), flush=True)
     return 0 if (out["result"] is not None or not out["accepted"]) else 1
@@ -889,12 +896,12 @@ def sim_time(duration_s):
     lags = []
     end = time.monotonic() + duration_s
     while time.monotonic() < end:
-        for c in clocks.take(N=100):
+        for c in taken(clocks, 100):
             now = (time.monotonic(), seconds(c.clock))
             first = first or now
             last = now
             count += 1
-        for m in states.take(N=100):
+        for m in taken(states, 100):
             if last is not None:
                 lags.append(last[1] - seconds(m.header.stamp))
         time.sleep(0.0005)
@@ -908,7 +915,11 @@ def sim_time(duration_s):
            "lag_s": {"min": lags[0], "median": lags[len(lags) // 2], "max": lags[-1]}
            if lags else None}
     print(json.dumps(out), flush=True)
-    return 0
+    # A pure observer: nobody needs its leave announced, and Cyclone's teardown of a
+    # participant that is still receiving 2 kHz can take seconds (or stall) on a loaded
+    # machine, after the answer is out.
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def main():

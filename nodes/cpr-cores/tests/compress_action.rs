@@ -179,16 +179,7 @@ fn cancel_finishes_the_stroke_retracts_and_ends_canceled() {
     assert!(run.goal(1, count_goal(100)));
     run.run(4.0);
     assert!(run.ended.is_none());
-    let response = run.action.cancel(
-        run.t,
-        &CancelGoalRequest {
-            goal_info: GoalInfo {
-                goal_id: id(1),
-                stamp: Time::default(),
-            },
-        },
-        &mut run.core,
-    );
+    let response = cancel(&mut run, 1);
     assert_eq!(response.return_code, CancelGoalResponse::ERROR_NONE);
     assert_eq!(response.goals_canceling.len(), 1);
     let canceling = run.action.status_list();
@@ -206,27 +197,9 @@ fn cancel_finishes_the_stroke_retracts_and_ends_canceled() {
     );
     assert!(run.core.driver().at_rest());
     // A second cancel of the ended goal is told so.
-    let again = run.action.cancel(
-        run.t,
-        &CancelGoalRequest {
-            goal_info: GoalInfo {
-                goal_id: id(1),
-                stamp: Time::default(),
-            },
-        },
-        &mut run.core,
-    );
+    let again = cancel(&mut run, 1);
     assert_eq!(again.return_code, CancelGoalResponse::ERROR_GOAL_TERMINATED);
-    let unknown = run.action.cancel(
-        run.t,
-        &CancelGoalRequest {
-            goal_info: GoalInfo {
-                goal_id: id(9),
-                stamp: Time::default(),
-            },
-        },
-        &mut run.core,
-    );
+    let unknown = cancel(&mut run, 9);
     assert_eq!(
         unknown.return_code,
         CancelGoalResponse::ERROR_UNKNOWN_GOAL_ID
@@ -322,19 +295,18 @@ fn a_goal_takes_over_a_running_session_and_counts_from_its_acceptance() {
     assert!((3..=4).contains(&result.compressions_done), "{result:?}");
 }
 
-fn cancel(run: &mut Run, n: u8) -> i8 {
-    run.action
-        .cancel(
-            run.t,
-            &CancelGoalRequest {
-                goal_info: GoalInfo {
-                    goal_id: id(n),
-                    stamp: Time::default(),
-                },
+/// `cancel_goal` of goal `n` (by id, no stamp).
+fn cancel(run: &mut Run, n: u8) -> CancelGoalResponse {
+    run.action.cancel(
+        run.t,
+        &CancelGoalRequest {
+            goal_info: GoalInfo {
+                goal_id: id(n),
+                stamp: Time::default(),
             },
-            &mut run.core,
-        )
-        .return_code
+        },
+        &mut run.core,
+    )
 }
 
 #[test]
@@ -343,8 +315,14 @@ fn a_goal_already_canceling_or_completing_its_count_cannot_be_canceled() {
     let mut run = Run::locked();
     assert!(run.goal(1, count_goal(100)));
     run.run(3.0);
-    assert_eq!(cancel(&mut run, 1), CancelGoalResponse::ERROR_NONE);
-    assert_eq!(cancel(&mut run, 1), CancelGoalResponse::ERROR_REJECTED);
+    assert_eq!(
+        cancel(&mut run, 1).return_code,
+        CancelGoalResponse::ERROR_NONE
+    );
+    assert_eq!(
+        cancel(&mut run, 1).return_code,
+        CancelGoalResponse::ERROR_REJECTED
+    );
     run.run(30.0);
     assert_eq!(run.result(1).0, GoalStatus::STATUS_CANCELED);
 
@@ -356,7 +334,10 @@ fn a_goal_already_canceling_or_completing_its_count_cannot_be_canceled() {
         run.run(run.t + 0.01);
     }
     assert!(run.ended.is_none(), "the goal ended before its retract");
-    assert_eq!(cancel(&mut run, 2), CancelGoalResponse::ERROR_REJECTED);
+    assert_eq!(
+        cancel(&mut run, 2).return_code,
+        CancelGoalResponse::ERROR_REJECTED
+    );
     run.run(30.0);
     let (status, result) = run.result(2);
     assert_eq!(status, GoalStatus::STATUS_SUCCEEDED, "{result:?}");

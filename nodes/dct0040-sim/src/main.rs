@@ -46,8 +46,8 @@ struct Cli {
     /// Publish the simulated time on /clock (rosgraph_msgs/Clock, best effort, keep last 1 as rclcpp's ClockQoS) for nodes with use_sim_time; a DDS participant (node /dct0040_sim) in the ROS 2 environment of every node.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_value_t = false, default_missing_value = "true", action = clap::ArgAction::Set)]
     clock: bool,
-    /// How often /clock is published, per wall second (with --clock).
-    #[arg(long, value_name = "HZ", default_value_t = 1000.0)]
+    /// How often /clock is published, per wall second (with --clock); nodes run on between two at its rate.
+    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
     clock_hz: f64,
     /// Fault injection, e.g. drop=0.01,corrupt=0.001,latency=2ms,stall-for=300ms@5s,disconnect=500ms@3s (repeatable).
     #[arg(long, value_name = "SPEC")]

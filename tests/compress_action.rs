@@ -11,7 +11,9 @@
 //! 3. after reset, adjust and lock_start (Trigger services), a goal of 100 compressions
 //!    canceled after 3 s: CANCELED, the cancel answered ERROR_NONE, the platform at rest.
 
-use cpr_integration_tests::{python_peer, ChildGuard, ControllerForm, NetNs, Stack};
+use cpr_integration_tests::{
+    binary, python_peer, rosbags_check, wait_for_bag, ChildGuard, ControllerForm, NetNs, Stack,
+};
 use serde_json::Value;
 use std::time::Duration;
 
@@ -47,6 +49,18 @@ fn statuses(v: &Value) -> Vec<i64> {
 #[test]
 fn an_outside_action_client_runs_refuses_and_cancels_cpr_runs() {
     let mut stack = Stack::compressing("compress-action", ControllerForm::Separate);
+    // The action's own topics recorded, as `cpr-recorder`'s default (`/cpr/**`) records them.
+    let bag = stack.run_dir.join("action-bag");
+    let mut record = stack.ns.command(binary("cpr-recorder"));
+    record.args([
+        "--ros-args",
+        "-p",
+        &format!("output:={}", bag.display()),
+        "-p",
+        "include:=[/cpr/compress/**]",
+    ]);
+    let recorder = ChildGuard::spawn("cpr-recorder", record);
+    wait_for_bag(&bag, Duration::from_secs(20));
 
     // 1. Five compressions at 110 /min, 50 mm.
     let five = goal(
@@ -123,6 +137,64 @@ fn an_outside_action_client_runs_refuses_and_cancels_cpr_runs() {
         "the platform moved {} m after the result",
         after.distance(before.position)
     );
+
+    // The bag has the action's status and feedback topics, which rosbags decodes with the
+    // definitions the recorder wrote, computing the type hashes recorded with them
+    // (mcap-ros2-support refuses the derived name `Compress_FeedbackMessage`): the last status list keeps the three goals'
+    // ends, the feedback counts the canceled run's compressions.
+    recorder.signal(2);
+    let stopped = recorder.wait_with_timeout(Duration::from_secs(20));
+    assert!(
+        stopped.as_ref().is_some_and(|o| o.status.success()),
+        "cpr-recorder ends on SIGINT: {stopped:?}"
+    );
+    let status_topic = "/cpr/compress/_action/status";
+    let feedback_topic = "/cpr/compress/_action/feedback";
+    let checked = rosbags_check(&bag, &[status_topic, feedback_topic]);
+    let topic = |name: &str| {
+        checked["topics"]
+            .as_array()
+            .and_then(|t| t.iter().find(|t| t["topic"] == name))
+            .cloned()
+            .unwrap_or(Value::Null)
+    };
+    let status = &topic(status_topic);
+    assert_eq!(
+        status["type"], "action_msgs/msg/GoalStatusArray",
+        "{status}"
+    );
+    let ends: Vec<i64> = status["last"]["status_list"]
+        .as_array()
+        .map(|l| l.iter().filter_map(|g| g["status"].as_i64()).collect())
+        .unwrap_or_default();
+    for end in [SUCCEEDED, ABORTED, CANCELED] {
+        assert!(ends.contains(&end), "last status list {ends:?}: {status}");
+    }
+    let feedback = &topic(feedback_topic);
+    assert_eq!(
+        feedback["type"], "cpr_msgs/action/Compress_FeedbackMessage",
+        "{feedback}"
+    );
+    assert!(feedback["count"].as_u64().unwrap_or(0) >= 20, "{feedback}");
+    eprintln!(
+        "recorded: {} feedback messages, the last status list {ends:?}",
+        feedback["count"]
+    );
+    let last = &feedback["last"];
+    assert_eq!(
+        last["goal_id"]["uuid"].as_array().map(Vec::len),
+        Some(16),
+        "{last}"
+    );
+    // The last feedback is at most one stroke behind the result (10 Hz feedback).
+    let fed = last["feedback"]["compressions_done"]
+        .as_u64()
+        .unwrap_or(u64::MAX);
+    assert!(
+        fed <= done && fed + 1 >= done && fed > 0,
+        "the canceled run's last feedback {last}, its result {done}"
+    );
+
     let logs = stack.stop_and_collect_logs();
     assert!(
         logs.contains("Compress goal"),

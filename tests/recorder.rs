@@ -4,7 +4,7 @@
 //! (which runs `cpr-play`; with `--clock`, the bag's time on /clock), and
 //! `cpr-launch sim --record DIR`.
 
-use cpr_integration_tests::{binary, repo_root, ChildGuard, NetNs, Stack};
+use cpr_integration_tests::{binary, mcap_read, repo_root, wait_for_bag, ChildGuard, NetNs, Stack};
 use cpr_msgs::sensor_msgs::JointState;
 use cpr_msgs::{CprStatus, RosMessage};
 use rosbag2_mcap::{BagMessage, BagReader};
@@ -60,28 +60,6 @@ fn trajectory(stack: &Stack) -> ChildGuard {
         "auto_start:=true",
     ]);
     ChildGuard::spawn("trajectory", c)
-}
-
-/// Waits until the bag's first file exists (the recorder is up a moment later).
-fn wait_for_bag(bag: &Path, timeout: Duration) {
-    let deadline = Instant::now() + timeout;
-    loop {
-        let has_file = std::fs::read_dir(bag)
-            .map(|d| {
-                d.filter_map(Result::ok)
-                    .any(|e| e.path().extension().is_some_and(|x| x == "mcap"))
-            })
-            .unwrap_or(false);
-        if has_file {
-            return;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "no .mcap file in {} after {timeout:?}",
-            bag.display()
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// Ends the recorder with SIGINT and returns (exit code, stderr).
@@ -382,22 +360,11 @@ fn records_the_running_stack_into_a_readable_bag() {
     );
 
     // A decoder the project did not write reads the bag too.
-    let script = repo_root().join("tests/support/mcap_interop.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg("read")
-        .arg(&bag)
-        .output()
-        .expect("run python3");
+    let read = mcap_read(&bag, &[]);
     assert!(
-        out.status.success(),
-        "{} read {}: {}{}",
-        script.display(),
-        bag.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+        read["topics"][JOINT_STATES]["count"].as_u64() > Some(0),
+        "{read}"
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains(JOINT_STATES));
 }
 
 #[test]
@@ -986,19 +953,5 @@ fn a_recorder_killed_under_cpr_launch_is_restarted_and_cpr_goes_on() {
         "no WARN from cpr_launch about the recorder on /diagnostics"
     );
     // A decoder the project did not write reads the whole bag, summaries included.
-    let script = repo_root().join("tests/support/mcap_interop.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg("read")
-        .arg(&bag)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{} read {}: {}{}",
-        script.display(),
-        bag.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let _ = mcap_read(&bag, &[]);
 }

@@ -4,7 +4,7 @@
 //! it; the same options and seed give a bit-identical bag. No DDS: nothing here opens a
 //! participant.
 
-use cpr_integration_tests::{bag_report, binary, repo_root};
+use cpr_integration_tests::{bag_report, binary, mcap_read, rosbags_check};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -68,24 +68,6 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .collect();
     v.sort();
     v
-}
-
-fn python(script: &Path, args: &[&str], bag: &Path) -> Value {
-    let out = Command::new("python3")
-        .arg(script)
-        .args(args)
-        .arg(bag)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{} {}: {}{}",
-        script.display(),
-        bag.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("the checker prints JSON")
 }
 
 #[test]
@@ -164,11 +146,7 @@ fn cpr_bag_and_outside_readers_take_the_simulated_bag_as_a_recorded_one() {
 
     // mcap + mcap-ros2-support decode every message; the stack's topics with their types
     // and QoS, and /clock.
-    let read = python(
-        &repo_root().join("tests/support/mcap_interop.py"),
-        &["read"],
-        &bag,
-    );
+    let read = mcap_read(&bag, &[]);
     let topics = &read["topics"];
     for (topic, type_name, _) in cpr_msgs::qos::CPR_TOPICS {
         if topic.starts_with("/cpr/teleop") {
@@ -216,11 +194,7 @@ fn cpr_bag_and_outside_readers_take_the_simulated_bag_as_a_recorded_one() {
     // rosbags reads it and computes each topic's RIHS01 type hash from the bag's definition:
     // equal to the hash recorded for the topic (the checker exits 0 only then; `computed` is
     // null for types with a `char` field, which rosbags hashes differently from rosidl).
-    let hashes = python(
-        &repo_root().join("nodes/rosbag2-mcap/tests/rosbags_check.py"),
-        &[],
-        &bag,
-    );
+    let hashes = rosbags_check(&bag, &[]);
     let listed = hashes["topics"].as_array().expect("topics");
     assert!(listed.len() >= 10, "{hashes}");
     for t in listed {

@@ -6,7 +6,7 @@
 //! compressions at the set rate and depth in simulated time (102 /min, 53 mm: at half speed,
 //! 51 a wall minute).
 
-use cpr_integration_tests::{bag_report, binary, python_peer, ChildGuard, NetNs};
+use cpr_integration_tests::{bag_report, binary, mcap_read, python_peer, ChildGuard, NetNs};
 use serde_json::Value;
 use std::time::Duration;
 
@@ -80,5 +80,31 @@ fn at_half_speed_the_nodes_follow_clock_and_compress_at_the_rate_in_simulated_ti
         .or(cpr["depth_m"]["mean"].as_f64())
         .unwrap_or(0.0);
     assert!((depth - 0.053).abs() <= 1.5e-3, "depth {depth}: {cpr}");
+
+    // /clock is in the bag, as `ros2 bag record` keeps it, and mcap-ros2-support decodes
+    // it: logged at the simulated time of its reception, so never before the time it
+    // carries (less 20 ms: the recorder's own /clock reader may be a message behind), the
+    // last within 50 ms of it (the first may wait for the new topic's set-up, as long as
+    // 0.5 s), and between them the bag's span.
+    let read = mcap_read(&bag, &["/clock"]);
+    let clock = &read["topics"]["/clock"];
+    assert_eq!(clock["type"], "rosgraph_msgs/msg/Clock", "{clock}");
+    assert!(clock["count"].as_u64().unwrap_or(0) > 100, "{clock}");
+    let seconds = |t: &Value| {
+        t["sec"].as_f64().unwrap_or(f64::NAN) + t["nanosec"].as_f64().unwrap_or(f64::NAN) * 1e-9
+    };
+    for (value, logged, most) in [
+        ("first", "first_log_time", 0.5),
+        ("last", "last_log_time", 0.05),
+    ] {
+        let late =
+            clock[logged].as_f64().unwrap_or(f64::NAN) * 1e-9 - seconds(&clock[value]["clock"]);
+        assert!(late > -0.02 && late < most, "{value} /clock: {clock}");
+    }
+    let covered = seconds(&clock["last"]["clock"]) - seconds(&clock["first"]["clock"]);
+    assert!(
+        (covered - span).abs() < 1.0,
+        "/clock covers {covered} s of the bag's {span} s: {clock}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

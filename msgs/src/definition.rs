@@ -16,8 +16,10 @@
 //! `feedback`). Their texts here are written in `.msg` syntax with the part they carry
 //! named bare (`Compress_Goal goal`), and a bare name in a text of an action resolves to
 //! that action's part when there is one (`MSG: cpr_msgs/action/Compress_Goal`), so
-//! readers that key types by package and name (mcap-ros2-support, rosbags) decode them.
-//! rosbag2 itself (Jazzy) leaves the definition of action types empty.
+//! readers that key types by package and name decode them: rosbags does
+//! (`tests/compress_action.rs`); mcap-ros2-support's parser refuses any type name with an
+//! underscore (`Compress_FeedbackMessage`), so it cannot decode these. rosbag2 itself
+//! (Jazzy) leaves the definition of action types empty.
 
 /// The separator line between definitions (80 `=`).
 pub const SEPARATOR: &str =

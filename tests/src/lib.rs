@@ -203,6 +203,69 @@ pub fn bag_report(bag: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("report --json")
 }
 
+/// Waits until the bag's first file exists (the recorder is up a moment later).
+pub fn wait_for_bag(bag: &Path, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let has_file = std::fs::read_dir(bag)
+            .map(|d| {
+                d.filter_map(Result::ok)
+                    .any(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+            })
+            .unwrap_or(false);
+        if has_file {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no .mcap file in {} after {timeout:?}",
+            bag.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The bag as a decoder the project did not write reads it: `tests/support/mcap_interop.py
+/// read BAG [TOPIC...]` (mcap + mcap-ros2-support decode every message, of `topics` only
+/// if any are given, and check the rosbag2 conventions); its JSON summary.
+pub fn mcap_read(bag: &Path, topics: &[&str]) -> serde_json::Value {
+    outside_reader("tests/support/mcap_interop.py", &["read"], bag, topics)
+}
+
+/// rosbags' check of the bag (`nodes/rosbag2-mcap/tests/rosbags_check.py BAG [TOPIC...]`):
+/// every message decoded and every topic's RIHS01 type hash as rosbags computes it from the
+/// bag's definition (it exits 0 only then), and the first and last message of `topics`.
+pub fn rosbags_check(bag: &Path, topics: &[&str]) -> serde_json::Value {
+    outside_reader(
+        "nodes/rosbag2-mcap/tests/rosbags_check.py",
+        &[],
+        bag,
+        topics,
+    )
+}
+
+/// Runs `python3 SCRIPT ARGS BAG TOPICS` (`script` from the repository's root) and parses
+/// the JSON it prints (panics with its output if it fails).
+fn outside_reader(script: &str, args: &[&str], bag: &Path, topics: &[&str]) -> serde_json::Value {
+    let script = repo_root().join(script);
+    let out = Command::new("python3")
+        .arg(&script)
+        .args(args)
+        .arg(bag)
+        .args(topics)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{} {}: {}{}",
+        script.display(),
+        bag.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the reader prints JSON")
+}
+
 /// `python3` with the repository's peers; `tests/support/<script>`.
 pub fn python_peer(ns: &NetNs, script: &str) -> Command {
     let mut c = ns.command("python3");

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Checks rosbag2 MCAP bags with software this project did not write.
 
-    mcap_interop.py read BAG_DIR_OR_MCAP   decode every message with mcap + mcap-ros2-support,
-                                           check the rosbag2 conventions, print a JSON summary
+    mcap_interop.py read BAG_DIR_OR_MCAP [TOPIC...]
+                                           decode every message (of TOPICs only, if given)
+                                           with mcap + mcap-ros2-support, check the rosbag2
+                                           conventions, print a JSON summary
     mcap_interop.py write OUT.mcap         write a small ros2 MCAP with mcap_ros2.writer
 
 Needs `pip install mcap mcap-ros2-support zstandard`. Exit codes: 0 ok, 1 check failed,
@@ -66,7 +68,7 @@ def mcap_files(path):
     return files
 
 
-def read(path):
+def read(path, only=None):
     topics = {}
     files = []
     total = 0
@@ -91,7 +93,7 @@ def read(path):
             if not rosbag2 or "serialized_metadata" not in rosbag2[0].metadata:
                 fail(f"{file}: no rosbag2 metadata record with serialized_metadata")
             count = 0
-            for schema, channel, message, decoded in reader.iter_decoded_messages():
+            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=only):
                 t = topics.setdefault(
                     channel.topic,
                     {
@@ -113,7 +115,7 @@ def read(path):
                 t["last_log_time"] = message.log_time
                 count += 1
             stats = summary.statistics
-            if stats is not None and stats.message_count != count:
+            if only is None and stats is not None and stats.message_count != count:
                 fail(f"{file}: statistics say {stats.message_count} messages, decoded {count}")
             files.append({"path": os.path.basename(file), "messages": count, "library": header.library})
             total += count
@@ -180,11 +182,11 @@ def write(out):
 
 
 def main(argv):
-    if len(argv) != 3 or argv[1] not in ("read", "write"):
+    if len(argv) < 3 or argv[1] not in ("read", "write") or (argv[1] == "write" and len(argv) != 3):
         print(__doc__, file=sys.stderr)
         return 2
     if argv[1] == "read":
-        read(argv[2])
+        read(argv[2], argv[3:] or None)
     else:
         write(argv[2])
     return 0

@@ -309,6 +309,22 @@ pub fn bag_time_ns(first_ns: u64, elapsed: Duration, rate: f64, cap_ns: u64) -> 
     first_ns.saturating_add(advance).min(cap_ns)
 }
 
+/// The topics `options` replays: `--topic` patterns (every topic without), and with
+/// `--clock` not a /clock the bag recorded (a sim-time run): the player is then the one
+/// source of time.
+fn replayed_topics(options: &PlayOptions) -> Result<TopicFilter, String> {
+    let include = if options.topics.is_empty() {
+        vec!["/**".into()]
+    } else {
+        options.topics.clone()
+    };
+    let exclude = match options.clock_hz {
+        Some(_) => vec!["/clock".to_string()],
+        None => Vec::new(),
+    };
+    TopicFilter::new(include, exclude)
+}
+
 /// /clock during one pass through the bag: rosbag2's player clock, which starts at the
 /// bag's first log time when the pass starts and advances at `rate` times the wall clock
 /// (`ros2 bag play --clock`). Within a pass it never goes back.
@@ -438,11 +454,7 @@ pub fn run_play(options: PlayOptions) -> Result<PlayReport, String> {
     if let Some(hz) = options.clock_hz.filter(|hz| !(hz.is_finite() && *hz > 0.0)) {
         return Err(format!("clock rate {hz} Hz: must be a number > 0"));
     }
-    let filter = if options.topics.is_empty() {
-        TopicFilter::new(vec!["/**".into()], Vec::new())?
-    } else {
-        TopicFilter::new(options.topics.clone(), Vec::new())?
-    };
+    let filter = replayed_topics(&options)?;
     let reader = BagReader::open(&options.bag).map_err(|e| e.to_string())?;
     let spec = NodeSpec {
         default_name: "cpr_bag_play",
@@ -641,6 +653,17 @@ mod tests {
             Ok(Invocation::Play(o)) => o,
             other => panic!("{line}: {other:?}"),
         }
+    }
+
+    #[test]
+    fn with_clock_the_bags_own_clock_is_not_replayed() {
+        let plain = replayed_topics(&options("bag")).unwrap();
+        assert!(plain.matches("/clock") && plain.matches("/cpr/joint_states"));
+        let clocked = replayed_topics(&options("bag --clock")).unwrap();
+        assert!(!clocked.matches("/clock") && clocked.matches("/cpr/joint_states"));
+        let some = replayed_topics(&options("bag --topic /cpr/** --clock 100")).unwrap();
+        assert!(!some.matches("/clock") && !some.matches("/rosout"));
+        assert!(some.matches("/cpr/status"));
     }
 
     #[test]

@@ -19,9 +19,7 @@ use ros2_client::dds::rustdds::no_key::SimpleDataReader;
 use ros2_client::dds::rustdds::policy::{
     Durability as DdsDurability, Reliability as DdsReliability,
 };
-use ros2_client::dds::rustdds::{
-    DomainParticipant, QosPolicies, Subscriber, Timestamp, TopicDescription,
-};
+use ros2_client::dds::rustdds::{DomainParticipant, QosPolicies, Subscriber, Timestamp};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Name, QosProfile};
 use rosbag2_mcap::{BagWriter, TopicInfo, WriterOptions};
@@ -51,6 +49,7 @@ pub fn parameter_declarations() -> Vec<ParameterDeclaration> {
                 "/tf",
                 "/tf_static",
                 "/robot_description",
+                "/clock",
             ]))
             .description("topics to record: absolute names, '*' within a name segment, '**' across segments")
             .read_only(),
@@ -208,7 +207,9 @@ struct Recorder {
     commands: SyncSender<Command>,
     new_topics: Sender<NewTopic>,
     subscriber: Option<Subscriber>,
-    participant: Option<DomainParticipant>,
+    /// Discovery is read from it, also before any topic is recorded (an `include` that
+    /// matches none of the design topics).
+    participant: DomainParticipant,
     /// Topics already reported as not recordable.
     reported: BTreeSet<String>,
     live: Option<Arc<LiveServer>>,
@@ -253,13 +254,10 @@ impl Recorder {
             )
             .map_err(|e| format!("{name}: topic: {e:?}"))?;
         if self.subscriber.is_none() {
-            let participant = topic
-                .participant()
-                .ok_or_else(|| "the DDS participant is gone".to_string())?;
-            let subscriber = participant
+            let subscriber = self
+                .participant
                 .create_subscriber(&QosPolicies::from(&qos_profile))
                 .map_err(|e| format!("DDS subscriber: {e:?}"))?;
-            self.participant = Some(participant);
             self.subscriber = Some(subscriber);
         }
         let Some(subscriber) = &self.subscriber else {
@@ -364,9 +362,7 @@ impl Recorder {
     /// Subscribes to newly discovered topics and adds a reader where a publisher's QoS
     /// does not match the readers so far (e.g. a best-effort publisher of /cpr/estop).
     fn discover(&mut self, node: &mut RosNode) -> Vec<String> {
-        let Some(participant) = self.participant.clone() else {
-            return Vec::new();
-        };
+        let participant = self.participant.clone();
         let mut writers: BTreeMap<String, (String, Vec<TopicQos>)> = BTreeMap::new();
         for w in participant.discovered_writers() {
             let data = &w.publication_topic_data;
@@ -502,7 +498,7 @@ pub async fn run(node: &mut RosNode, settings: Settings, bag: BagWriter) -> i32 
         commands,
         new_topics,
         subscriber: None,
-        participant: None,
+        participant: node.domain_participant(),
         reported: BTreeSet::new(),
         live,
     };

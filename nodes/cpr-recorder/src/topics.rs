@@ -141,6 +141,15 @@ pub fn known_types() -> Vec<KnownType> {
         known::<lifecycle_msgs::TransitionEvent>(),
         known::<lifecycle_msgs::Transition>(),
         known::<lifecycle_msgs::State>(),
+        // Simulated time (`dct0040-sim --clock`), recorded as `ros2 bag record` does.
+        known::<rosgraph_msgs::Clock>(),
+        // The `Compress` action's topics `_action/status` and `_action/feedback`.
+        known::<action_msgs::GoalStatusArray>(),
+        known::<action_msgs::GoalStatus>(),
+        known::<action_msgs::GoalInfo>(),
+        known::<unique_identifier_msgs::UUID>(),
+        known::<cpr::CompressFeedbackMessage>(),
+        known::<cpr::CompressFeedback>(),
     ]
 }
 

@@ -392,6 +392,11 @@ impl RosNode {
         }
     }
 
+    /// This node's DDS participant (a handle to it), e.g. for what discovery reports.
+    pub fn domain_participant(&self) -> DomainParticipant {
+        self._context.domain_participant()
+    }
+
     /// The writers discovery reports on a topic (ROS name, e.g. `/cpr/estop`), other
     /// participants' only.
     pub fn remote_writers(&self, topic: &str) -> Vec<Endpoint> {

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks the type hashes of a rosbag2 MCAP bag with software this project did not write.
 
-    rosbags_check.py BAG_DIR
+    rosbags_check.py BAG_DIR [TOPIC...]
 
 Opens BAG_DIR with rosbags' rosbag2 reader (metadata.yaml, then the MCAP files) and, for every
 topic:
@@ -10,7 +10,11 @@ topic:
   definition the bag's MCAP schema holds for the type;
 - `channel_hashes`: the `topic_type_hash` metadata of the topic's MCAP channels in every file,
   read with the `mcap` package;
-- `decoded`: how many of its messages rosbags deserialized.
+- `decoded`: how many of its messages rosbags deserialized;
+- for each TOPIC named: `first` and `last`, its first and last message as plain data.
+
+rosbags also reads the types rosidl derives from an action (`pkg/action/Name_FeedbackMessage`),
+whose names mcap-ros2-support's parser refuses.
 
 Prints one JSON line {"ok", "topics": [...], "problems": [...]}. `ok` means: every topic has
 a RIHS01 digest, equal to `computed` and to every channel's hash, and every message decoded.
@@ -58,11 +62,23 @@ def computed_hash(msgtype, msgdef):
     return store.hash_rihs01(msgtype)
 
 
+def plain(value):
+    """A deserialized message as JSON-able data."""
+    if hasattr(value, "__dataclass_fields__"):
+        return {k: plain(getattr(value, k)) for k in value.__dataclass_fields__ if not k.startswith("__")}
+    if hasattr(value, "tolist"):  # numpy arrays of numbers
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value
+
+
 def main():
-    if len(sys.argv) != 2:
-        print("usage: rosbags_check.py BAG_DIR", file=sys.stderr)
+    if len(sys.argv) < 2:
+        print("usage: rosbags_check.py BAG_DIR [TOPIC...]", file=sys.stderr)
         return 2
-    bag = Path(sys.argv[1])
+    bag, shown = Path(sys.argv[1]), set(sys.argv[2:])
+    values = {}
     problems, topics = [], []
     mcap_hashes = channel_hashes(bag)
     store = get_typestore(Stores.EMPTY)
@@ -71,14 +87,18 @@ def main():
             store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
         decoded = {}
         for conn, _, raw in reader.messages():
-            store.deserialize_cdr(raw, conn.msgtype)
+            message = store.deserialize_cdr(raw, conn.msgtype)
             decoded[conn.topic] = decoded.get(conn.topic, 0) + 1
+            if conn.topic in shown:
+                seen = values.setdefault(conn.topic, {"first": plain(message)})
+                seen["last"] = plain(message)
         for conn in reader.connections:
             computed = computed_hash(conn.msgtype, conn.msgdef.data)
             hashes = mcap_hashes.get(conn.topic, [])
             topics.append({"topic": conn.topic, "type": conn.msgtype, "digest": conn.digest,
                            "computed": computed, "channel_hashes": hashes,
-                           "count": conn.msgcount, "decoded": decoded.get(conn.topic, 0)})
+                           "count": conn.msgcount, "decoded": decoded.get(conn.topic, 0),
+                           **values.get(conn.topic, {})})
             if not RIHS01.match(conn.digest or ""):
                 problems.append(f"{conn.topic}: metadata.yaml type_description_hash {conn.digest!r}")
             if computed is not None and computed != conn.digest:
@@ -89,6 +109,8 @@ def main():
             if decoded.get(conn.topic, 0) != conn.msgcount:
                 problems.append(f"{conn.topic}: {decoded.get(conn.topic, 0)} of {conn.msgcount} "
                                 "messages decoded")
+    for topic in sorted(shown - {t["topic"] for t in topics}):
+        problems.append(f"{topic}: not in the bag")
     print(json.dumps({"ok": not problems, "topics": topics, "problems": problems}), flush=True)
     return 0 if not problems else 1
 

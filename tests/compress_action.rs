@@ -96,6 +96,32 @@ fn an_outside_action_client_runs_refuses_and_cancels_cpr_runs() {
     let stopped = stack.wait_for_phase("STOPPED", 0, Duration::from_secs(10));
     assert_eq!(stopped["phase"], "STOPPED");
 
+    // The feedback topic under rmw's DDS type name on both ends, the server's writer and
+    // the recorder's reader (DDS implementations other than RustDDS match by type name).
+    let mut c = python_peer(&stack.ns, "cyclone_peer.py");
+    c.args(["endpoints", "rt/cpr/compress/_action/feedback"]);
+    let out = ChildGuard::spawn("cyclone_peer endpoints", c)
+        .wait_with_timeout(Duration::from_secs(40))
+        .expect("cyclone_peer.py endpoints finished");
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let found: Value = serde_json::from_str(text.lines().last().unwrap_or("null"))
+        .unwrap_or_else(|e| panic!("endpoints: {e}: {text}"));
+    let types: Vec<&str> = ["writers", "readers"]
+        .iter()
+        .flat_map(|k| found[*k].as_array().into_iter().flatten())
+        .filter_map(|e| e["type_name"].as_str())
+        .collect();
+    assert!(
+        found["readers"].as_array().is_some_and(|r| !r.is_empty()) && types.len() >= 2,
+        "{found}"
+    );
+    assert!(
+        types
+            .iter()
+            .all(|t| *t == "cpr_msgs::action::dds_::Compress_FeedbackMessage_"),
+        "{types:?}"
+    );
+
     // 2. STOPPED: refused with the reason.
     let refused = goal(&stack.ns, &["--count", "5"]);
     eprintln!("goal 2 (in STOPPED): {refused}");

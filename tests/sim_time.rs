@@ -83,9 +83,9 @@ fn at_half_speed_the_nodes_follow_clock_and_compress_at_the_rate_in_simulated_ti
 
     // /clock is in the bag, as `ros2 bag record` keeps it, and mcap-ros2-support decodes
     // it: logged at the simulated time of its reception, so never before the time it
-    // carries (less 20 ms: the recorder's own /clock reader may be a message behind), the
-    // last within 50 ms of it (the first may wait for the new topic's set-up, as long as
-    // 0.5 s), and between them the bag's span.
+    // carries (less 20 ms: the recorder's own /clock reader may be a message behind; the
+    // first, 100 ms: it may be logged at 0, before that reader had one), the last within
+    // 50 ms of it (the first may wait for the new topic's set-up, as long as 0.5 s).
     let read = mcap_read(&bag, &["/clock"]);
     let clock = &read["topics"]["/clock"];
     assert_eq!(clock["type"], "rosgraph_msgs/msg/Clock", "{clock}");
@@ -93,18 +93,25 @@ fn at_half_speed_the_nodes_follow_clock_and_compress_at_the_rate_in_simulated_ti
     let seconds = |t: &Value| {
         t["sec"].as_f64().unwrap_or(f64::NAN) + t["nanosec"].as_f64().unwrap_or(f64::NAN) * 1e-9
     };
-    for (value, logged, most) in [
-        ("first", "first_log_time", 0.5),
-        ("last", "last_log_time", 0.05),
+    for (value, logged, least, most) in [
+        ("first", "first_log_time", -0.1, 0.5),
+        ("last", "last_log_time", -0.02, 0.05),
     ] {
         let late =
             clock[logged].as_f64().unwrap_or(f64::NAN) * 1e-9 - seconds(&clock[value]["clock"]);
-        assert!(late > -0.02 && late < most, "{value} /clock: {clock}");
+        assert!(
+            late > least && late < most,
+            "{value} /clock logged {late} s after the time it carries: {clock}"
+        );
     }
-    let covered = seconds(&clock["last"]["clock"]) - seconds(&clock["first"]["clock"]);
+    // Recorded from the start (the recorder starts first; its reader matches within a few
+    // wall seconds) to the end (the bag starts at 0 or later, so its end is at `span` or
+    // later).
+    let first = seconds(&clock["first"]["clock"]);
+    let last_logged = clock["last_log_time"].as_f64().unwrap_or(f64::NAN) * 1e-9;
     assert!(
-        (covered - span).abs() < 1.0,
-        "/clock covers {covered} s of the bag's {span} s: {clock}"
+        first < 5.0 && last_logged > span - 0.5,
+        "/clock recorded from {first} s to {last_logged} s of the bag's {span} s: {clock}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

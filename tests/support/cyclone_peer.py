@@ -916,8 +916,8 @@ def sim_time(duration_s):
            if lags else None}
     print(json.dumps(out), flush=True)
     # A pure observer: nobody needs its leave announced, and Cyclone's teardown of a
-    # participant that is still receiving 2 kHz can take seconds (or stall) on a loaded
-    # machine, after the answer is out.
+    # participant that is still receiving (/clock, 1 kHz joint states) can take seconds, or
+    # stall, on a loaded machine after the answer is out.
     sys.stderr.flush()
     os._exit(0)
 

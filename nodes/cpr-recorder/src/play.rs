@@ -243,13 +243,8 @@ fn create_writer(node: &mut RosNode, topic: &TopicInfo) -> Result<Writer, String
     }
     let profile = writer_profile(replay_qos(topic));
     let dds_topic = node
-        .inner()
-        .create_topic(
-            &name,
-            cpr_ros::node::message_type_name(&topic.type_name),
-            &profile,
-        )
-        .map_err(|e| format!("topic {}: {e:?}", topic.name))?;
+        .topic_of_type(&name.to_string(), &topic.type_name, &profile)
+        .map_err(|e| e.to_string())?;
     let participant = dds_topic
         .participant()
         .ok_or_else(|| "the DDS participant is gone".to_string())?;
@@ -517,6 +512,9 @@ pub fn run_play(options: PlayOptions) -> Result<PlayReport, String> {
             writers.insert(topic.name.clone(), writer);
         };
     for topic in reader.topics() {
+        if topic.name == "/clock" && options.clock_hz.is_some() {
+            log.info("the bag's own /clock is not replayed: --clock publishes the player's");
+        }
         open(&mut node, &topic, &mut writers);
     }
     let replayed = writers.values().filter(|w| w.is_some()).count();

@@ -21,7 +21,7 @@ use ros2_client::dds::rustdds::policy::{
 };
 use ros2_client::dds::rustdds::{DomainParticipant, QosPolicies, Subscriber, Timestamp};
 use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Name, QosProfile};
+use ros2_client::QosProfile;
 use rosbag2_mcap::{BagWriter, TopicInfo, WriterOptions};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -244,15 +244,9 @@ impl Recorder {
             .ok_or_else(|| format!("{name}: type {type_name} is not known to this build"))?
             .clone();
         let qos_profile = profile(qos, self.settings.history_depth);
-        let ros_name = Name::parse(name).map_err(|e| format!("{name}: {e:?}"))?;
         let topic = node
-            .inner()
-            .create_topic(
-                &ros_name,
-                cpr_ros::node::message_type_name(known.ros_name),
-                &qos_profile,
-            )
-            .map_err(|e| format!("{name}: topic: {e:?}"))?;
+            .topic_of_type(name, known.ros_name, &qos_profile)
+            .map_err(|e| e.to_string())?;
         if self.subscriber.is_none() {
             let subscriber = self
                 .participant

@@ -392,6 +392,35 @@ impl RosNode {
         }
     }
 
+    /// A DDS topic for the absolute ROS topic `name` (e.g. `/cpr/compress/_action/feedback`)
+    /// of any ROS type by its full name, under the DDS type name rmw gives it
+    /// (`cpr_msgs/action/Compress_FeedbackMessage` →
+    /// `cpr_msgs::action::dds_::Compress_FeedbackMessage_`). ros2-client's `MessageTypeName`
+    /// can only say `msg`, and DDS implementations other than RustDDS match readers and
+    /// writers by type name: the recorder and the player, which carry types they know by name
+    /// only, create their topics here.
+    pub fn topic_of_type(
+        &self,
+        name: &str,
+        ros_type: &str,
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, StartupError> {
+        if !name.starts_with('/') {
+            return Err(StartupError::Name(format!(
+                "'{name}': an absolute topic name is needed"
+            )));
+        }
+        self._context
+            .domain_participant()
+            .create_topic(
+                dds_topic_name(name),
+                cpr_msgs::definition::dds_type_name(ros_type),
+                &QosPolicies::from(qos),
+                ros2_client::dds::rustdds::TopicKind::NoKey,
+            )
+            .map_err(|e| StartupError::Dds(format!("topic {name}: {e:?}")))
+    }
+
     /// This node's DDS participant (a handle to it), e.g. for what discovery reports.
     pub fn domain_participant(&self) -> DomainParticipant {
         self._context.domain_participant()

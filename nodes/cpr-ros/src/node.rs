@@ -15,8 +15,8 @@ use cpr_params::{
 use futures::StreamExt;
 use ros2_client::dds::rustdds::{DomainParticipant, QosPolicies};
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server,
-    ServiceMapping, ServiceTypeName, Subscription,
+    Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server, ServiceMapping,
+    ServiceTypeName, Subscription,
 };
 use serde::{de::DeserializeOwned, Serialize};
 use std::fmt;
@@ -202,7 +202,10 @@ impl RosNode {
             _ => None,
         };
         let clock_reader = match &sim_time {
-            Some(sim) => Some((clock_subscription(&mut node)?, Arc::clone(sim))),
+            Some(sim) => Some((
+                clock_subscription(&mut node, &context.domain_participant())?,
+                Arc::clone(sim),
+            )),
             None => None,
         };
         let spinner = node
@@ -323,9 +326,7 @@ impl RosNode {
         role: TopicRole,
     ) -> Result<ros2_client::dds::rustdds::Topic, StartupError> {
         let resolved = self.resolve_name(name)?;
-        self.node
-            .create_topic(&resolved, message_type_name(M::ROS_NAME), &role.profile())
-            .map_err(|e| StartupError::Dds(format!("topic {name}: {e:?}")))
+        self.topic_of_type(&resolved.to_string(), M::ROS_NAME, &role.profile())
     }
 
     /// A publisher on `name` (relative names land in the node's namespace) with the role's QoS.
@@ -405,20 +406,7 @@ impl RosNode {
         ros_type: &str,
         qos: &QosProfile,
     ) -> Result<ros2_client::dds::rustdds::Topic, StartupError> {
-        if !name.starts_with('/') {
-            return Err(StartupError::Name(format!(
-                "'{name}': an absolute topic name is needed"
-            )));
-        }
-        self._context
-            .domain_participant()
-            .create_topic(
-                dds_topic_name(name),
-                cpr_msgs::definition::dds_type_name(ros_type),
-                &QosPolicies::from(qos),
-                ros2_client::dds::rustdds::TopicKind::NoKey,
-            )
-            .map_err(|e| StartupError::Dds(format!("topic {name}: {e:?}")))
+        typed_topic(&self._context.domain_participant(), name, ros_type, qos)
     }
 
     /// This node's DDS participant (a handle to it), e.g. for what discovery reports.
@@ -580,22 +568,39 @@ fn split_ros_name(ros_name: &str) -> (&str, &str) {
     (package, kind)
 }
 
-/// The reader of `/clock` of a node with `use_sim_time`: best effort, keep last 1, as rclcpp's
-/// time source (`ClockQoS`).
-fn clock_subscription(node: &mut Node) -> Result<Subscription<Clock>, StartupError> {
-    let name = Name::parse("/clock").map_err(|e| StartupError::Name(format!("/clock: {e:?}")))?;
-    let qos = TopicRole::Sensor.profile();
-    let topic = node
-        .create_topic(&name, message_type_name(Clock::ROS_NAME), &qos)
-        .map_err(|e| StartupError::Dds(format!("topic /clock: {e:?}")))?;
-    node.create_subscription(&topic, Some(qos))
-        .map_err(|e| StartupError::Dds(format!("subscription /clock: {e:?}")))
+/// The DDS topic of every topic a node opens ([`RosNode::topic_of_type`]): the absolute ROS
+/// topic `name` with the DDS type name rmw gives the full ROS type name.
+fn typed_topic(
+    participant: &DomainParticipant,
+    name: &str,
+    ros_type: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, StartupError> {
+    if !name.starts_with('/') {
+        return Err(StartupError::Name(format!(
+            "'{name}': an absolute topic name is needed"
+        )));
+    }
+    participant
+        .create_topic(
+            dds_topic_name(name),
+            cpr_msgs::definition::dds_type_name(ros_type),
+            &QosPolicies::from(qos),
+            ros2_client::dds::rustdds::TopicKind::NoKey,
+        )
+        .map_err(|e| StartupError::Dds(format!("topic {name}: {e:?}")))
 }
 
-/// ros2-client's type name for a ROS 2 message name.
-pub fn message_type_name(ros_name: &str) -> MessageTypeName {
-    let (package, kind) = split_ros_name(ros_name);
-    MessageTypeName::new(package, kind)
+/// The reader of `/clock` of a node with `use_sim_time`: best effort, keep last 1, as rclcpp's
+/// time source (`ClockQoS`).
+fn clock_subscription(
+    node: &mut Node,
+    participant: &DomainParticipant,
+) -> Result<Subscription<Clock>, StartupError> {
+    let qos = TopicRole::Sensor.profile();
+    let topic = typed_topic(participant, "/clock", Clock::ROS_NAME, &qos)?;
+    node.create_subscription(&topic, Some(qos))
+        .map_err(|e| StartupError::Dds(format!("subscription /clock: {e:?}")))
 }
 
 #[cfg(test)]
@@ -611,10 +616,6 @@ mod tests {
         assert_eq!(
             split_ros_name("std_srvs/srv/Trigger"),
             ("std_srvs", "Trigger")
-        );
-        assert_eq!(
-            message_type_name("cpr_msgs/msg/CprStatus").dds_msg_type(),
-            "cpr_msgs::msg::dds_::CprStatus_"
         );
     }
 }

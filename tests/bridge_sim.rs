@@ -801,6 +801,9 @@ fn bad_parameters_exit_2_with_one_line_and_rejected_commands_are_reported() {
     assert!(rig.bridge_stderr().contains("rejected"));
 }
 
+/// The bridge parameter for the drive's longest command watchdog (`WATCHDOG_MAX_US`, 1 s).
+const LONGEST_DRIVE_WATCHDOG: &str = "drive_watchdog:=1.0";
+
 #[test]
 fn a_dead_bridge_ends_in_zero_torque_by_the_drive_watchdog_and_sigint_disables() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -836,11 +839,16 @@ fn a_dead_bridge_ends_in_zero_torque_by_the_drive_watchdog_and_sigint_disables()
 
     // A new bridge clears the trip and enables again; SIGINT then disables the drive cleanly,
     // even when it comes the moment the drive is enabled, while the bridge's DDS side is
-    // still starting (the handler is installed before the serial thread starts).
-    rig.start_bridge(&[]);
-    rig.sim_state_until("re-enabled", Duration::from_secs(5), |s| {
+    // still starting (the handler is installed before the serial thread starts). These
+    // bridges set the drive's longest watchdog (1 s): a drive found disabled right after the
+    // exit, its watchdog not tripped, was disabled by the bridge, and a stall of this machine
+    // longer than 5 ms (the default; it happens while the DDS side starts) cannot trip it
+    // first.
+    rig.start_bridge(&[LONGEST_DRIVE_WATCHDOG]);
+    let enabled = rig.sim_state_until("re-enabled", Duration::from_secs(5), |s| {
         s["enabled"] == true
     });
+    assert_eq!(enabled["watchdog_timeout_us"], 1_000_000, "{enabled}");
     let pid = rig.bridge.as_ref().unwrap().child.id();
     let _ = Command::new("kill")
         .args(["-INT", &pid.to_string()])
@@ -856,7 +864,7 @@ fn a_dead_bridge_ends_in_zero_torque_by_the_drive_watchdog_and_sigint_disables()
 
     // Earlier still: a SIGINT at the bridge's first serial request, before its DDS side runs.
     let before = num(&rig.sim_state()["requests"]);
-    rig.start_bridge(&[]);
+    rig.start_bridge(&[LONGEST_DRIVE_WATCHDOG]);
     rig.sim_state_until("asked by the new bridge", Duration::from_secs(10), |s| {
         num(&s["requests"]) > before
     });

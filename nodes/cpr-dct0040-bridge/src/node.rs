@@ -316,10 +316,12 @@ fn apply_estop(control: &crate::shared::Control, asserted: bool, log: &cpr_ros::
 }
 
 /// One line on the loop over the run: the latency from publishing a joint state to the
-/// arrival of the torque computed from it, and the missed cycles (late torques, overruns).
+/// arrival of the torque computed from it, the missed cycles (late torques, overruns), and
+/// the serial exchange (request written → reply decoded) of the last second, which bounds
+/// the cycle rate.
 fn loop_summary(run: Duration, latency: &Percentiles, r: &LinkReport) -> String {
     format!(
-        "loop over {:.1} s: latency joint state → effort command p50 {} µs, p99 {} µs, max {} µs ({} samples); {} cycles, {} with a late torque, {} overruns, {} timeouts",
+        "loop over {:.1} s: latency joint state → effort command p50 {} µs, p99 {} µs, max {} µs ({} samples); {} cycles, {} with a late torque, {} overruns, {} timeouts; serial exchange in the last second p50 {} µs, p99 {} µs, max {} µs",
         run.as_secs_f64(),
         latency.p50_us,
         latency.p99_us,
@@ -328,7 +330,10 @@ fn loop_summary(run: Duration, latency: &Percentiles, r: &LinkReport) -> String 
         r.cycles,
         r.late_commands,
         r.overruns,
-        r.timeouts
+        r.timeouts,
+        r.round_trip.p50_us,
+        r.round_trip.p99_us,
+        r.round_trip.max_us
     )
 }
 

@@ -16,7 +16,7 @@
 //! | kill -9 controller, bridge | 200 ms | 20 mm | |
 //! | kill -9 trajectory (held at rest; setpoints extrapolated for 50 ms first) | 3 s | 40 mm | |
 //! | e-stop from a Cyclone DDS participant (latched, default and sensor-data QoS) | 200 ms | 15 mm | STOPPED, latched, nuts still (1 mm) |
-//! | flood of NaN/inf/out-of-range setpoints and teleop targets (9000 in 3 s) | — | — | compressions continue, none deeper |
+//! | flood of NaN/inf/out-of-range setpoints and teleop targets (9000 in 3 s), both controller forms | — | — | compressions continue, none deeper |
 //!
 //! What is logic — the same rows on a deterministic clock, the serial line's faults, a dead
 //! IK, out-of-range joint setpoints — is tested in lock step (`nodes/cpr-sim/tests/faults.rs`,
@@ -207,7 +207,19 @@ fn diagnostic_value(stack: &Stack, component: &str, key: &str) -> Option<String>
 
 #[test]
 fn a_flood_of_bad_setpoints_and_teleop_targets_leaves_compressions_undisturbed() {
-    let mut stack = compressing("flood");
+    flood_leaves_compressions_undisturbed("flood", ControllerForm::Separate);
+}
+
+/// The composed controller reads joint setpoints from a latest-value slot once a cycle; its
+/// DDS side refuses bad ones before the slot, so 3000 bad setpoints a second do not displace
+/// the IK's valid ones.
+#[test]
+fn a_flood_of_bad_setpoints_leaves_composed_compressions_undisturbed() {
+    flood_leaves_compressions_undisturbed("flood-c", ControllerForm::Composed);
+}
+
+fn flood_leaves_compressions_undisturbed(label: &str, form: ControllerForm) {
+    let mut stack = Stack::compressing(label, form);
     // Reference: the deepest point of the strokes before the flood (one stroke is 0.59 s).
     let normal = deepest_for(&stack, Duration::from_millis(1300));
     let before = stack.status().expect("status")["compressions_done"]

@@ -2,7 +2,9 @@
 //! process beside the bridge's node (the same DDS participant). What it publishes is what
 //! `cpr-controller` publishes, built by the same functions (`cpr_cores::messages`): the
 //! serial thread's cycles as /cpr/effort_command and /cpr/controller_state, the `control`
-//! status on /diagnostics; it takes /cpr/joint_setpoint into the setpoint slot, serves
+//! status on /diagnostics; it takes /cpr/joint_setpoint into the setpoint slot (a setpoint the
+//! controller's rule refuses is counted and logged here and never written, so that a flood
+//! of bad setpoints cannot displace the valid ones the slot holds for one cycle), serves
 //! `~/reset` and the controller's parameters. The e-stop is the bridge node's reading of
 //! /cpr/estop (the serial thread gives it to the core every cycle).
 //!
@@ -11,8 +13,9 @@
 
 use crate::composed::{ComposedShared, Published, PublishedKind, SetpointInput};
 use crate::shared::lock;
-use cpr_cores::controller::ControllerParams;
+use cpr_cores::controller::{check_joint_setpoint, ControllerParams};
 use cpr_cores::messages;
+use cpr_model::RobotModel;
 use cpr_msgs::std_msgs::Float64MultiArray;
 use cpr_msgs::std_srvs::Trigger;
 use cpr_msgs::{ControllerState, JointSetpoint};
@@ -36,6 +39,7 @@ struct PendingReset {
 pub async fn serve(
     shell: &mut NodeShell<ControllerParams>,
     shared: Arc<ComposedShared>,
+    model: RobotModel,
 ) -> Result<(), StartupError> {
     let node = &mut shell.node;
     let setpoints = node.subscription::<JointSetpoint>("joint_setpoint", TopicRole::Stream)?;
@@ -61,6 +65,8 @@ pub async fn serve(
     poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut seen = 0u64;
     let (mut faults, mut rejected) = (0u64, 0u64);
+    // Setpoints refused on this side, before the slot.
+    let mut refused_here = 0u64;
     let mut pending: Vec<PendingReset> = Vec::new();
     loop {
         tokio::select! {
@@ -91,8 +97,17 @@ pub async fn serve(
             }
             Some(Ok((sp, _))) = setpoint_stream.next() => {
                 match messages::joint_target(&sp, clock.time_of(&sp.header.stamp)) {
-                    Some(target) => shared.setpoint.write(&SetpointInput { target, arrived: clock.now() }),
-                    None => reject_log.warn(&log, "rejected a joint setpoint: not three values"),
+                    Some(target) => match check_joint_setpoint(&model, &target) {
+                        Ok(()) => shared.setpoint.write(&SetpointInput { target, arrived: clock.now() }),
+                        Err(why) => {
+                            refused_here += 1;
+                            reject_log.warn(&log, &why.to_string());
+                        }
+                    },
+                    None => {
+                        refused_here += 1;
+                        reject_log.warn(&log, "rejected a joint setpoint: not three values");
+                    }
                 }
             }
             Some(Ok((id, _))) = reset_stream.next() => {
@@ -129,7 +144,8 @@ pub async fn serve(
             }
             _ = report.tick() => {
                 let snapshot = lock(&shared.snapshot).clone();
-                if let Some(core) = snapshot {
+                if let Some(mut core) = snapshot {
+                    core.add_rejected_setpoints(refused_here);
                     shell.diagnostics.publish(&[messages::controller_status(&core)]);
                 }
             }

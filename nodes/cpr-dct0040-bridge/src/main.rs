@@ -9,6 +9,7 @@ use cpr_dct0040_bridge::composed::{controller_argv, ComposedController, Composed
 use cpr_dct0040_bridge::config::ControllerForm;
 use cpr_dct0040_bridge::cycle::ComposedParts;
 use cpr_dct0040_bridge::{config, controller_node, cycle, node, Shared};
+use cpr_model::RobotModel;
 use cpr_params::UndeclaredPolicy;
 use cpr_ros::{exit_bad_input, shutdown_signal, NodeShell, NodeSpec, RosNode, StartupError};
 use std::sync::atomic::Ordering;
@@ -38,7 +39,8 @@ async fn main() {
     };
     // The composed form: the controller node beside the bridge's, its core for the serial
     // thread.
-    let mut controller: Option<(NodeShell<ControllerParams>, Arc<ComposedShared>)> = None;
+    let mut controller: Option<(NodeShell<ControllerParams>, Arc<ComposedShared>, RobotModel)> =
+        None;
     let mut parts = None;
     if config.controller == ControllerForm::Composed {
         let argv: Vec<String> = std::env::args().collect();
@@ -62,7 +64,7 @@ async fn main() {
             shared: Arc::clone(&shared),
             clock: shell.clock.clone(),
         });
-        controller = Some((shell, shared));
+        controller = Some((shell, shared, model));
     }
     // Managed: unconfigured until a lifecycle manager configures it (port closed, nothing
     // commanded); otherwise active from the start.
@@ -94,16 +96,16 @@ async fn main() {
     let bridge = node::run(&mut node, &config, Arc::clone(&shared), shutdown);
     let result: Result<(), StartupError> = match controller.as_mut() {
         None => bridge.await,
-        Some((shell, composed)) => {
+        Some((shell, composed, model)) => {
             tokio::select! {
                 r = bridge => r,
-                r = controller_node::serve(shell, Arc::clone(composed)) => r,
+                r = controller_node::serve(shell, Arc::clone(composed), *model) => r,
             }
         }
     };
     shared.control.stop.store(true, Ordering::Release);
     let _ = io.join();
-    if let Some((shell, _)) = controller {
+    if let Some((shell, _, _)) = controller {
         shell.node.shutdown();
     }
     if let Err(e) = result {

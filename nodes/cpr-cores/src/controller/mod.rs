@@ -140,6 +140,32 @@ impl fmt::Display for SetpointRejection {
     }
 }
 
+/// The controller's rule for a joint setpoint, on its own (the composed form's DDS side
+/// applies it before the setpoint slot, so that refused setpoints never displace valid
+/// ones): every value and the stamp finite, every nut within the prismatic limit |d| ≤ S.
+pub fn check_joint_setpoint(
+    model: &RobotModel,
+    target: &JointTarget,
+) -> Result<(), SetpointRejection> {
+    let finite = [target.angle, target.rate, target.acceleration]
+        .iter()
+        .all(|v| v.iter().all(|c| c.is_finite()))
+        && target.stamp.is_finite();
+    if !finite {
+        return Err(SetpointRejection::NotFinite);
+    }
+    let stroke = model.geometry().half_stroke;
+    let within = model
+        .nut_displacements(&target.angle)
+        .iter()
+        .all(|d| d.abs() <= stroke + 1e-9);
+    if within {
+        Ok(())
+    } else {
+        Err(SetpointRejection::BeyondPrismaticLimit)
+    }
+}
+
 /// What one cycle commands and reports (the fields of /cpr/effort_command and
 /// /cpr/controller_state).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -239,6 +265,12 @@ impl ControllerCore {
         self.counters
     }
 
+    /// Joint setpoints refused by [`check_joint_setpoint`] before they reached this core
+    /// (the composed form's DDS side), counted with the core's own `rejected_setpoints`.
+    pub fn add_rejected_setpoints(&mut self, refused: u64) {
+        self.counters.rejected_setpoints += refused;
+    }
+
     pub fn estop_latched(&self) -> bool {
         self.estop_latched
     }
@@ -270,23 +302,9 @@ impl ControllerCore {
         now: f64,
         target: &JointTarget,
     ) -> Result<(), SetpointRejection> {
-        let finite = [target.angle, target.rate, target.acceleration]
-            .iter()
-            .all(|v| v.iter().all(|c| c.is_finite()))
-            && target.stamp.is_finite();
-        if !finite {
+        if let Err(why) = check_joint_setpoint(&self.model, target) {
             self.counters.rejected_setpoints += 1;
-            return Err(SetpointRejection::NotFinite);
-        }
-        let stroke = self.model.geometry().half_stroke;
-        let within = self
-            .model
-            .nut_displacements(&target.angle)
-            .iter()
-            .all(|d| d.abs() <= stroke + 1e-9);
-        if !within {
-            self.counters.rejected_setpoints += 1;
-            return Err(SetpointRejection::BeyondPrismaticLimit);
+            return Err(why);
         }
         self.setpoints.push(TimedSetpoint {
             time: target.stamp,

@@ -1,36 +1,22 @@
-//! The composed form (`controller: composed`): the computed-torque controller
-//! (`cpr_cores::controller::ControllerCore`) runs in the bridge's serial thread, so the torque
-//! path has no DDS hop.
-//!
-//! Each cycle the serial thread (`cycle.rs`):
-//! 1. at the cycle start, gives the core the e-stop (a latching e-stop zeroes the torque in
-//!    this cycle) and the newest joint setpoint from its slot ([`ComposedController::begin_cycle`]);
-//! 2. sends `SetTorques` with the torque the core computed from the previous State reply;
-//! 3. right after decoding this cycle's State reply, runs the core on it
-//!    ([`ComposedController::state`]): that torque is the next `SetTorques`, one period after
-//!    the drive sampled the state, the shortest one request/reply per period allows (the
-//!    separate form gets there only when the controller's answer crosses DDS twice before the
-//!    next cycle starts, else a late torque goes out);
-//! 4. without a reply, runs the core's watchdog ([`ComposedController::no_state`]).
+//! The composed form (`controller: composed`) in the bridge process: the controller of
+//! `cpr_cores::bridge::composed` ([`ComposedController`]: what each cycle does, and why the
+//! torque is the one computed from the previous State reply) runs in the bridge's serial
+//! thread (`cycle.rs`), so the torque path has no DDS hop.
 //!
 //! No allocation, no lock, no system call from the reply to the torque: the core is pure,
 //! the inputs are atomics and [`SeqSlot`]s. What the cycle computed goes to the DDS side
 //! through a slot of its own ([`Published`]); the node `/cpr/cpr_controller`, served from the
 //! bridge process (`controller_node.rs`), publishes it as /cpr/effort_command and
-//! /cpr/controller_state with `cpr_cores::messages`, as `cpr-controller` does.
-//!
-//! Rules as in the separate form, from the same core: stale joint states (by stamp) → zero
-//! torque; no fresh setpoint for `setpoint_timeout` → hold the measured position; e-stop →
-//! zero torque, latched until `~/reset`. The bridge's stale-effort-command rule
-//! (`command_timeout_cycles`) does not apply: there are no effort commands to go stale (the
-//! torque is computed in the thread that sends it; a missing reply is the core's stale joint
-//! state, a dead process is the drive watchdog).
+//! /cpr/controller_state with `cpr_cores::messages`, as `cpr-controller` does. A dead
+//! process is the drive watchdog's.
 
-use crate::session::CommandInput;
 use crate::slots::{f, w, SeqSlot, Words};
+pub use cpr_cores::bridge::composed::{
+    ComposedController, Published, PublishedKind, SetpointInput,
+};
 use cpr_cores::controller::{
-    BadMeasurement, ControlCycle, ControllerCore, ControllerParams, Fault, JointMeasurement,
-    JointTarget, SetpointRejection,
+    BadMeasurement, ControlCycle, ControllerCore, ControllerParams, Fault, JointTarget,
+    SetpointRejection,
 };
 use cpr_model::control::ControlOutput;
 use nalgebra::Vector3;
@@ -42,14 +28,6 @@ use tokio::sync::Notify;
 pub const SETPOINT_WORDS: usize = 11;
 /// Words of a [`Published`].
 pub const PUBLISHED_WORDS: usize = 35;
-
-/// A joint setpoint as the DDS side received it (node time).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SetpointInput {
-    pub target: JointTarget,
-    /// When it arrived, s (node time): the core's freshness of setpoints counts from here.
-    pub arrived: f64,
-}
 
 fn v3(words: &[u64]) -> Vector3<f64> {
     Vector3::new(f(words[0]), f(words[1]), f(words[2]))
@@ -83,29 +61,6 @@ impl Words<SETPOINT_WORDS> for SetpointInput {
             arrived: f(o[10]),
         }
     }
-}
-
-/// Which output a publication is, as `cpr-controller` publishes them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PublishedKind {
-    /// A cycle on a joint state: /cpr/effort_command and /cpr/controller_state.
-    Measurement,
-    /// The core's watchdog (joint states stale): /cpr/effort_command (zero) only.
-    Watchdog,
-    /// An e-stop that latched at a cycle start: /cpr/effort_command (zero) only.
-    Estop,
-}
-
-/// What one cycle of the composed controller hands to the DDS side.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Published {
-    pub kind: PublishedKind,
-    pub cycle: ControlCycle,
-    /// The core's fault onsets so far (the DDS side logs each new one).
-    pub faults: u64,
-    /// Setpoints the core refused so far, and why the last one was.
-    pub rejected_setpoints: u64,
-    pub last_rejection: Option<SetpointRejection>,
 }
 
 fn fault_words(fault: Option<Fault>) -> (u64, f64) {
@@ -243,100 +198,6 @@ impl ComposedShared {
     }
 }
 
-/// The controller core as the serial thread runs it: pure (times in, torques out).
-#[derive(Debug, Clone)]
-pub struct ComposedController {
-    core: ControllerCore,
-    /// The torque the next `SetTorques` carries (N·m); `None` before the first state.
-    torque: Option<Vector3<f64>>,
-    last_rejection: Option<SetpointRejection>,
-}
-
-impl ComposedController {
-    pub fn new(core: ControllerCore) -> Self {
-        ComposedController {
-            core,
-            torque: None,
-            last_rejection: None,
-        }
-    }
-
-    pub fn core(&self) -> &ControllerCore {
-        &self.core
-    }
-
-    fn published(&self, kind: PublishedKind, cycle: ControlCycle) -> Published {
-        Published {
-            kind,
-            cycle,
-            faults: self.core.counters().faults,
-            rejected_setpoints: self.core.counters().rejected_setpoints,
-            last_rejection: self.last_rejection,
-        }
-    }
-
-    /// The start of a cycle at `now` (node time, s): the e-stop as all its writers say it,
-    /// and a setpoint that arrived since the last cycle. An e-stop that latches now zeroes
-    /// the torque of this very cycle; the returned publication is its zero effort command.
-    pub fn begin_cycle(
-        &mut self,
-        now: f64,
-        estop: bool,
-        setpoint: Option<&SetpointInput>,
-    ) -> Option<Published> {
-        if let Some(s) = setpoint {
-            if let Err(why) = self.core.joint_setpoint(s.arrived, &s.target) {
-                self.last_rejection = Some(why);
-            }
-        }
-        if !self.core.estop(estop) {
-            return None;
-        }
-        self.torque = Some(Vector3::zeros());
-        let cycle = self.core.estop_cycle(now);
-        Some(self.published(PublishedKind::Estop, cycle))
-    }
-
-    /// This cycle's State reply, decoded at `now`: the torque of the next `SetTorques`.
-    pub fn state(&mut self, now: f64, m: &JointMeasurement) -> Published {
-        let cycle = self.core.measurement(now, m);
-        self.torque = Some(cycle.torque);
-        self.published(PublishedKind::Measurement, cycle)
-    }
-
-    /// A cycle without a State reply: the core's watchdog (zero torque once the newest
-    /// state is older than `joint_state_timeout_cycles`).
-    pub fn no_state(&mut self, now: f64) -> Option<Published> {
-        let cycle = self.core.watchdog(now)?;
-        self.torque = Some(cycle.torque);
-        Some(self.published(PublishedKind::Watchdog, cycle))
-    }
-
-    /// The command the drive session sends this cycle (`now`: the session's time): the
-    /// core's torque, always fresh (the session's staleness rule does not apply, see the
-    /// module docs); none before the first state (zero torque).
-    pub fn command(&self, now: f64) -> CommandInput {
-        match self.torque {
-            Some(t) => CommandInput {
-                torques: [t.x, t.y, t.z],
-                received_at: Some(now),
-                rejected: false,
-            },
-            None => CommandInput::default(),
-        }
-    }
-
-    /// `~/reset`: the core's rule (refused while the e-stop is active).
-    pub fn reset(&mut self) -> Result<&'static str, &'static str> {
-        self.core.reset()
-    }
-
-    /// Run-time parameter changes.
-    pub fn set_params(&mut self, params: ControllerParams) {
-        self.core.set_params(params);
-    }
-}
-
 /// The command line of the controller node served beside the bridge: the bridge's, without
 /// the rules meant for the bridge. A `-p name:=value` without a node prefix and
 /// `-r __node:=…` are the bridge's (rcl would hand them to every node of the process; here
@@ -382,6 +243,7 @@ pub fn controller_argv(argv: &[String]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpr_cores::controller::JointMeasurement;
     use cpr_model::kinematics::inverse_kinematics;
     use cpr_model::RobotModel;
 
@@ -416,105 +278,6 @@ mod tests {
             },
             arrived: stamp,
         }
-    }
-
-    fn torque(c: &ComposedController) -> [f64; 3] {
-        c.command(0.0).torques
-    }
-
-    #[test]
-    fn the_torque_sent_is_the_one_computed_from_the_last_state_reply() {
-        let home = angles_at(Vector3::new(0.0, 0.0, -0.13));
-        let below = angles_at(Vector3::new(0.0, 0.0, -0.135));
-        let mut c = controller();
-        // Before any state: no command, the session sends zero torque.
-        assert_eq!(c.command(0.0).received_at, None);
-        c.begin_cycle(0.000, false, Some(&setpoint(0.0, below)));
-        let p = c.state(0.0004, &at(0.0001, home));
-        assert_eq!(p.kind, PublishedKind::Measurement);
-        assert_eq!(p.cycle.fault, None);
-        // The command of the next cycle is exactly that torque, and always fresh.
-        let next = c.command(0.001);
-        assert_eq!(
-            next.torques,
-            [p.cycle.torque.x, p.cycle.torque.y, p.cycle.torque.z]
-        );
-        assert_eq!(next.received_at, Some(0.001));
-        // Toward the setpoint below: the position error is the setpoint minus the state.
-        assert!((p.cycle.output.position_error - (below - home)).norm() < 1e-12);
-        assert!(p.cycle.torque.norm() > 0.0);
-    }
-
-    #[test]
-    fn an_estop_zeroes_the_torque_of_the_same_cycle_and_latches_until_reset() {
-        let home = angles_at(Vector3::new(0.0, 0.0, -0.13));
-        let below = angles_at(Vector3::new(0.0, 0.0, -0.135));
-        let mut c = controller();
-        c.begin_cycle(0.000, false, Some(&setpoint(0.0, below)));
-        c.state(0.0004, &at(0.0001, home));
-        assert!(torque(&c).iter().any(|t| *t != 0.0));
-        let p = c
-            .begin_cycle(0.001, true, None)
-            .expect("a zero effort command");
-        assert_eq!(p.kind, PublishedKind::Estop);
-        assert_eq!(p.cycle.fault, Some(Fault::EStop));
-        assert_eq!(torque(&c), [0.0; 3], "this cycle's SetTorques");
-        // Held at zero while latched, also after the e-stop is released ...
-        let q = c.state(0.0014, &at(0.0011, home));
-        assert_eq!(q.cycle.torque, Vector3::zeros());
-        assert_eq!(c.begin_cycle(0.002, false, None), None);
-        let q = c.state(0.0024, &at(0.0021, home));
-        assert_eq!(q.cycle.fault, Some(Fault::EStop));
-        // ... until the reset; refused while it is still asserted.
-        c.begin_cycle(0.003, true, None);
-        assert!(c.reset().is_err());
-        c.begin_cycle(0.004, false, None);
-        assert!(c.reset().is_ok());
-        let r = c.state(0.0044, &at(0.0041, home));
-        assert_eq!(r.cycle.fault, None);
-    }
-
-    #[test]
-    fn without_fresh_setpoints_the_measured_position_is_held() {
-        let home = angles_at(Vector3::new(0.0, 0.0, -0.13));
-        let below = angles_at(Vector3::new(0.0, 0.0, -0.135));
-        let mut c = controller();
-        c.begin_cycle(0.0, false, Some(&setpoint(0.0, below)));
-        // 60 ms later, past the default 50 ms setpoint timeout: hold where it is.
-        let p = c.state(0.0604, &at(0.0601, home));
-        assert!(p.cycle.output.position_error.norm() < 1e-12);
-        assert_eq!(c.core().counters().holds, 1);
-    }
-
-    #[test]
-    fn missing_replies_end_in_zero_torque_by_the_cores_watchdog() {
-        let home = angles_at(Vector3::new(0.0, 0.0, -0.13));
-        let mut c = controller();
-        c.begin_cycle(0.0, false, Some(&setpoint(0.0, home)));
-        c.state(0.0004, &at(0.0001, home));
-        assert!(torque(&c).iter().any(|t| *t != 0.0), "gravity torque");
-        // Default: 3 cycles. Within them the last torque stands, after them zero.
-        assert_eq!(c.no_state(0.0025), None);
-        assert!(torque(&c).iter().any(|t| *t != 0.0));
-        let p = c.no_state(0.0035).expect("watchdog");
-        assert_eq!(p.kind, PublishedKind::Watchdog);
-        assert!(matches!(
-            p.cycle.fault,
-            Some(Fault::StaleJointStates { .. })
-        ));
-        assert_eq!(torque(&c), [0.0; 3]);
-    }
-
-    #[test]
-    fn refused_setpoints_are_counted_with_their_reason() {
-        let home = angles_at(Vector3::new(0.0, 0.0, -0.13));
-        let mut c = controller();
-        let mut bad = setpoint(0.0, home);
-        bad.target.angle.x = f64::NAN;
-        c.begin_cycle(0.0, false, Some(&bad));
-        let p = c.state(0.0004, &at(0.0001, home));
-        assert_eq!(p.rejected_setpoints, 1);
-        assert_eq!(p.last_rejection, Some(SetpointRejection::NotFinite));
     }
 
     #[test]

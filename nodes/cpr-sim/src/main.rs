@@ -1,6 +1,6 @@
 //! `cpr-sim run --mode cpr|paper-trajectory|idle --duration S [--record DIR] [--params F]
 //! [--fault SPEC] [--seed N] [--mismatch SPEC] [--chest PRESET|patient:K@SEED]
-//! [--chest-height Z|off] [--hop-delay DUR]`:
+//! [--chest-height Z|off] [--hop-delay DUR] [--controller separate|composed]`:
 //! the whole loop lock-step on a simulated clock (see the crate docs). Prints one JSON line
 //! with what happened; exit 0 when the run completes (injected faults included), 2 on bad
 //! input, 1 when the bag cannot be written.
@@ -64,6 +64,10 @@ enum Command {
         /// One DDS hop (e.g. 100us).
         #[arg(long, value_name = "DUR")]
         hop_delay: Option<String>,
+        /// Where the controller runs: separate (its own node) or composed (in the bridge's
+        /// cycle); default: the bridge's `controller` parameter (separate in params/sim.yaml).
+        #[arg(long, value_name = "FORM")]
+        controller: Option<String>,
     },
     /// Many patients, one continuous-CPR run each.
     Population {
@@ -105,8 +109,12 @@ fn options(
     chest: Option<String>,
     chest_height: Option<String>,
     hop_delay: Option<String>,
+    controller: Option<String>,
 ) -> Result<SimOptions, String> {
     let mut o = SimOptions::new(mode, duration)?;
+    if let Some(form) = controller {
+        o = o.with_controller(&form)?;
+    }
     if let Some(p) = params {
         o = o.with_params_file(&p)?;
     }
@@ -178,40 +186,53 @@ fn main() -> ExitCode {
             return bad_input(usage_error_line(&e.to_string()));
         }
     };
-    let (mode, duration, record, params, fault, seed, mismatch, chest, chest_height, hop_delay) =
-        match cli.command {
-            Command::Run {
-                mode,
-                duration,
-                record,
-                params,
-                fault,
-                seed,
-                mismatch,
-                chest,
-                chest_height,
-                hop_delay,
-            } => (
-                mode,
-                duration,
-                record,
-                params,
-                fault,
-                seed,
-                mismatch,
-                chest,
-                chest_height,
-                hop_delay,
-            ),
-            Command::Population {
-                patients,
-                seconds,
-                seed,
-                plant,
-                out,
-                json,
-            } => return population(patients, seconds, seed, &plant, out, json),
-        };
+    let (
+        mode,
+        duration,
+        record,
+        params,
+        fault,
+        seed,
+        mismatch,
+        chest,
+        chest_height,
+        hop_delay,
+        controller,
+    ) = match cli.command {
+        Command::Run {
+            mode,
+            duration,
+            record,
+            params,
+            fault,
+            seed,
+            mismatch,
+            chest,
+            chest_height,
+            hop_delay,
+            controller,
+        } => (
+            mode,
+            duration,
+            record,
+            params,
+            fault,
+            seed,
+            mismatch,
+            chest,
+            chest_height,
+            hop_delay,
+            controller,
+        ),
+        Command::Population {
+            patients,
+            seconds,
+            seed,
+            plant,
+            out,
+            json,
+        } => return population(patients, seconds, seed, &plant, out, json),
+    };
     let options = match options(
         &mode,
         duration,
@@ -223,6 +244,7 @@ fn main() -> ExitCode {
         chest,
         chest_height,
         hop_delay,
+        controller,
     ) {
         Ok(o) => o,
         Err(e) => return bad_input(e),

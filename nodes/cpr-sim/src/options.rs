@@ -1,6 +1,7 @@
 //! What a lock-step run is: the mode, how long, the parameter file, the faults, the seed, the
 //! transport delays. Bad input: one line naming it (the command exits 2).
 
+use cpr_cores::bridge::config::ControllerForm;
 use cpr_cores::presets::{sim_mode, SimMode};
 use dct0040_sim::chest::{population, ChestModel};
 use dct0040_sim::faults::{parse_duration, LineFaults};
@@ -177,6 +178,8 @@ pub struct SimOptions {
     pub mismatch: Mismatch,
     /// How often the bag gets a /clock message (Hz).
     pub clock_rate_hz: f64,
+    /// Where the controller runs; `None`: the bridge's `controller` parameter.
+    pub controller: Option<ControllerForm>,
 }
 
 impl SimOptions {
@@ -204,7 +207,17 @@ impl SimOptions {
             chest_model: ChestModel::tsitlik(0.0),
             mismatch: Mismatch::default(),
             clock_rate_hz: 100.0,
+            controller: None,
         })
+    }
+
+    /// `--controller separate|composed`.
+    pub fn with_controller(mut self, form: &str) -> Result<SimOptions, String> {
+        self.controller = Some(
+            ControllerForm::parse(form)
+                .ok_or_else(|| format!("--controller {form}: expected separate or composed"))?,
+        );
+        Ok(self)
     }
 
     /// Reads the parameter file `path`.

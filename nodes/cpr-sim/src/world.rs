@@ -18,12 +18,21 @@
 //! A killed node publishes nothing more and takes nothing in (the other nodes see it as
 //! they see a process killed with -9); a killed bridge stops talking to the drive, whose
 //! watchdog then zeroes the torque.
+//!
+//! The controller runs in either form, as the bridge's `controller` parameter (or
+//! `--controller`) says: separate, a node of its own (joint states in and effort commands out,
+//! a hop each); or composed, in the bridge's cycle (`cpr_cores::bridge::composed`): the State
+//! reply goes through it when decoded and its torque is the next `SetTorques`; joint setpoints
+//! reach it through its DDS side (a hop), taken at the next cycle start as from the real
+//! bridge's latest-value slot; the e-stop is the bridge's reading. It then publishes
+//! /cpr/effort_command and /cpr/controller_state from the bridge, and dies with it.
 
 use crate::bag::BagSink;
 use crate::options::{Node, ScriptedEvent, SimOptions};
-use cpr_cores::bridge::config::{self as bridge_config, BridgeConfig};
+use cpr_cores::bridge::composed::{ComposedController, Published, PublishedKind, SetpointInput};
+use cpr_cores::bridge::config::{self as bridge_config, BridgeConfig, ControllerForm};
 use cpr_cores::bridge::{validate_command, CommandInput, CycleInputs, DriveSession};
-use cpr_cores::controller::{ControllerCore, ControllerParams};
+use cpr_cores::controller::{check_joint_setpoint, ControlCycle, ControllerCore, ControllerParams};
 use cpr_cores::ik::{IkCore, IkParams};
 use cpr_cores::messages;
 use cpr_cores::robot::robot_model;
@@ -252,6 +261,33 @@ struct BridgeSide {
     rejected_commands: u64,
 }
 
+/// Where the controller runs (module docs).
+enum ControllerSide {
+    /// `cpr-controller`: a node of its own.
+    Separate(ControllerCore),
+    /// In the bridge's cycle.
+    Composed {
+        controller: ComposedController,
+        /// The newest valid setpoint its DDS side took since the last cycle start.
+        slot: Option<SetpointInput>,
+        /// Setpoints its DDS side refused (never written to the slot).
+        refused: u64,
+    },
+}
+
+impl ControllerSide {
+    fn core(&self) -> &ControllerCore {
+        match self {
+            ControllerSide::Separate(core) => core,
+            ControllerSide::Composed { controller, .. } => controller.core(),
+        }
+    }
+
+    fn composed(&self) -> bool {
+        matches!(self, ControllerSide::Composed { .. })
+    }
+}
+
 /// A lock-step run in progress.
 pub struct World {
     options: SimOptions,
@@ -263,7 +299,7 @@ pub struct World {
     device: Device,
     rng: Rng,
     bridge: BridgeSide,
-    controller: ControllerCore,
+    controller: ControllerSide,
     ik: IkCore,
     trajectory: TrajectoryCore,
     supervisor: SupervisorCore,
@@ -322,6 +358,28 @@ impl World {
         let bridge_values = node_values(&file, "cpr_dct0040_bridge");
         let config = bridge_config::from_lookup(|n| bridge_values.get(n).cloned())
             .map_err(|e| format!("{source}: /cpr/cpr_dct0040_bridge: {e}"))?;
+        let form = options.controller.unwrap_or(config.controller);
+        if form == ControllerForm::Composed
+            && options
+                .faults
+                .events
+                .iter()
+                .any(|e| matches!(e, ScriptedEvent::Kill { node, .. } if *node == Node::Controller))
+        {
+            return Err(
+                "--fault kill=controller: the composed controller runs in the bridge process (kill=bridge)"
+                    .into(),
+            );
+        }
+        let core = ControllerCore::new(model, controller_params.clone());
+        let controller = match form {
+            ControllerForm::Separate => ControllerSide::Separate(core),
+            ControllerForm::Composed => ControllerSide::Composed {
+                controller: ComposedController::new(core),
+                slot: None,
+                refused: 0,
+            },
+        };
         let chest = options.chest_at_height();
         let plant = Plant::new(PlantConfig {
             params,
@@ -365,7 +423,7 @@ impl World {
                 rejected_commands: 0,
                 config: config.clone(),
             },
-            controller: ControllerCore::new(model, controller_params.clone()),
+            controller,
             ik: IkCore::new(model, ik_params),
             trajectory,
             supervisor: SupervisorCore::new(
@@ -446,7 +504,12 @@ impl World {
     }
 
     fn alive(&self, node: Node) -> bool {
-        !self.killed.contains(&node)
+        // The composed controller lives and dies with the bridge process.
+        let process = match node {
+            Node::Controller if self.controller.composed() => Node::Bridge,
+            _ => node,
+        };
+        !self.killed.contains(&node) && !self.killed.contains(&process)
     }
 
     /// Runs to the end of the duration; returns the trace (and finishes the bag).
@@ -473,7 +536,11 @@ impl World {
         let at = self.now + self.hop;
         self.record(topic, &message, at)?;
         let to: &[Node] = match &message {
+            // The composed controller takes the state inside the bridge, not over DDS, and
+            // the bridge takes no effort commands.
+            Message::JointState(_) if self.controller.composed() => &[Node::Ik, Node::Supervisor],
             Message::JointState(_) => &[Node::Controller, Node::Ik, Node::Supervisor],
+            Message::Effort(_) if self.controller.composed() => &[],
             Message::Effort(_) => &[Node::Bridge],
             Message::TaskSetpoint(_) => &[Node::Ik],
             Message::JointSetpoint(_) => &[Node::Controller],
@@ -638,8 +705,11 @@ impl World {
             }
             Event::ControllerWatchdog => {
                 self.schedule(self.now + self.controller_period, Event::ControllerWatchdog);
-                if self.alive(Node::Controller) {
-                    if let Some(cycle) = self.controller.watchdog(now) {
+                // (The composed controller's watchdog runs in the bridge's cycle.)
+                if let (true, ControllerSide::Separate(core)) =
+                    (self.alive(Node::Controller), &mut self.controller)
+                {
+                    if let Some(cycle) = core.watchdog(now) {
                         self.publish(
                             Node::Controller,
                             "/cpr/effort_command",
@@ -684,7 +754,11 @@ impl World {
             }
             Event::Diagnostics => {
                 self.schedule(self.now + ns(1.0), Event::Diagnostics);
-                let controller = messages::controller_status(&self.controller);
+                let mut core = self.controller.core().clone();
+                if let ControllerSide::Composed { refused, .. } = &self.controller {
+                    core.add_rejected_setpoints(*refused);
+                }
+                let controller = messages::controller_status(&core);
                 self.diagnostics(Node::Controller, &[controller])?;
                 let ik = messages::ik_status(&self.ik);
                 self.diagnostics(Node::Ik, &[ik])?;
@@ -749,7 +823,10 @@ impl World {
             Event::Rearm => {
                 // The controller's ~/reset and the bridge's ~/enable true, as the supervisor's
                 // re-arm chain calls them; the trajectory waits for its own reset.
-                let controller = self.controller.reset();
+                let controller = match &mut self.controller {
+                    ControllerSide::Separate(core) => core.reset(),
+                    ControllerSide::Composed { controller, .. } => controller.reset(),
+                };
                 if self.alive(Node::Bridge) && !self.bridge.estop_active {
                     self.bridge.estop_latched = false;
                     self.bridge.enable_wanted = true;
@@ -806,8 +883,11 @@ impl World {
                 }
             }
             (Node::Controller, Message::JointState(state)) => {
+                let ControllerSide::Separate(core) = &mut self.controller else {
+                    return Ok(());
+                };
                 let m = messages::joint_measurement(state, time_of(&state.header.stamp))?;
-                let cycle = self.controller.measurement(now, &m);
+                let cycle = core.measurement(now, &m);
                 self.publish(
                     Node::Controller,
                     "/cpr/effort_command",
@@ -829,9 +909,27 @@ impl World {
                 }
             }
             (Node::Controller, Message::JointSetpoint(sp)) => {
-                let accepted = messages::joint_target(sp, time_of(&sp.header.stamp))
-                    .map(|target| self.controller.joint_setpoint(now, &target));
-                if let Some(Err(why)) = accepted {
+                let target = messages::joint_target(sp, time_of(&sp.header.stamp));
+                let model = self.model;
+                let accepted = match (&mut self.controller, target) {
+                    (ControllerSide::Separate(core), Some(t)) => core.joint_setpoint(now, &t),
+                    // The composed controller's DDS side: the rule before the slot.
+                    (ControllerSide::Composed { slot, refused, .. }, Some(t)) => {
+                        let checked = check_joint_setpoint(&model, &t);
+                        match checked {
+                            Ok(()) => {
+                                *slot = Some(SetpointInput {
+                                    target: t,
+                                    arrived: now,
+                                })
+                            }
+                            Err(_) => *refused += 1,
+                        }
+                        checked
+                    }
+                    (_, None) => Ok(()),
+                };
+                if let Err(why) = accepted {
                     self.log(Node::Controller, EventLevel::Warn, why.to_string())?;
                 }
             }
@@ -844,9 +942,11 @@ impl World {
                 },
             ) => {
                 let votes = self.votes.entry(Node::Controller).or_default();
-                if votes.observe(writer, sequence, asserted)
-                    && self.controller.estop(votes.asserted())
-                {
+                // (The composed controller has the bridge's reading, at each cycle start.)
+                let ControllerSide::Separate(core) = &mut self.controller else {
+                    return Ok(());
+                };
+                if votes.observe(writer, sequence, asserted) && core.estop(votes.asserted()) {
                     self.publish(
                         Node::Controller,
                         "/cpr/effort_command",
@@ -977,6 +1077,7 @@ impl World {
         }
         if let Some((_, false)) = self.bridge.pending.take() {
             self.bridge.session.timeout();
+            self.composed_no_state(now)?;
         }
         let faults = self.options.faults.line.clone();
         if faults.disconnected(now).is_some() {
@@ -985,6 +1086,7 @@ impl World {
                 self.bridge.session.disconnected();
                 self.log(Node::Bridge, EventLevel::Error, "serial link lost: the port vanished; reconnecting (the drive watchdog holds zero torque)".into())?;
             }
+            self.composed_no_state(now)?;
             self.schedule(self.now + self.bridge_period, Event::BridgeCycle);
             return Ok(());
         }
@@ -997,6 +1099,20 @@ impl World {
                 EventLevel::Info,
                 "serial link: reconnected".into(),
             )?;
+        }
+        // The composed controller: the e-stop and the newest setpoint at the cycle start,
+        // then its torque (computed from the last State reply) is this cycle's command.
+        if let ControllerSide::Composed {
+            controller, slot, ..
+        } = &mut self.controller
+        {
+            let setpoint = slot.take();
+            let published =
+                controller.begin_cycle(now, self.bridge.estop_active, setpoint.as_ref());
+            self.bridge.command = controller.command(now);
+            if let Some(p) = published {
+                self.publish_composed(&p, stamp(self.now))?;
+            }
         }
         let config = &self.bridge.config;
         let inputs = CycleInputs {
@@ -1104,10 +1220,68 @@ impl World {
                 &sample.velocity,
                 &sample.effort,
             );
+            // The composed controller's torque first (the next cycle's command), as the
+            // bridge's serial thread runs it before handing the state to its DDS side.
+            if let ControllerSide::Composed { controller, .. } = &mut self.controller {
+                let m = messages::joint_measurement(&message, time_of(&message.header.stamp))?;
+                let p = controller.state(now, &m);
+                self.publish_composed(&p, stamp(sampled))?;
+            }
             self.publish(
                 Node::Bridge,
                 "/cpr/joint_states",
                 Message::JointState(message),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// A cycle of the composed controller without a State reply: its watchdog.
+    fn composed_no_state(&mut self, now: f64) -> Result<(), String> {
+        if let ControllerSide::Composed { controller, .. } = &mut self.controller {
+            if let Some(p) = controller.no_state(now) {
+                self.publish_composed(&p, stamp(self.now))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// What the composed controller's cycle hands its DDS side, published as
+    /// `cpr-controller` publishes it (from the bridge process).
+    fn publish_composed(&mut self, p: &Published, state_stamp: Time) -> Result<(), String> {
+        let cycle: &ControlCycle = &p.cycle;
+        self.publish(
+            Node::Controller,
+            "/cpr/effort_command",
+            Message::Effort(messages::effort_command(&cycle.torque)),
+        )?;
+        match p.kind {
+            PublishedKind::Measurement => {
+                let message = messages::controller_state(cycle, state_stamp);
+                self.trace
+                    .controller_states
+                    .push((secs(self.now), message.clone()));
+                self.publish(
+                    Node::Controller,
+                    "/cpr/controller_state",
+                    Message::ControllerState(message),
+                )?;
+            }
+            PublishedKind::Estop => {
+                self.log(
+                    Node::Controller,
+                    EventLevel::Error,
+                    "e-stop: zero torque, latched until ~/reset".into(),
+                )?;
+                return Ok(());
+            }
+            PublishedKind::Watchdog => {}
+        }
+        if let (true, Some(f)) = (cycle.fault_onset, cycle.fault) {
+            self.log(
+                Node::Controller,
+                EventLevel::Error,
+                format!("fault: {f}; commanding zero torque"),
             )?;
         }
         Ok(())
@@ -1179,7 +1353,7 @@ impl World {
 
     /// The controller core (tests read its state).
     pub fn controller(&self) -> &ControllerCore {
-        &self.controller
+        self.controller.core()
     }
 
     /// Advances the run until simulated time `t` (s) or its end; false when it ended.

@@ -1,7 +1,8 @@
 //! CPR by current guidelines, lock-step on the simulated chest (Tsitlik's average adult): the
 //! stack finds the chest, locks the start position and compresses. Judged from the true plant
 //! state: every stroke 53 ± 1 mm below the start position, the rate 102 ± 1 /min between
-//! every two strokes, and the ventilation pauses of 30:2 and 15:2 as set (3 s).
+//! every two strokes, and the ventilation pauses of 30:2 and 15:2 as set (3 s); continuous
+//! CPR also with the controller composed into the bridge.
 
 mod common;
 use common::*;
@@ -82,6 +83,18 @@ fn continuous_compressions_are_53mm_deep_at_102_per_minute() {
     let trace = run("cpr", 40.0, &[], None);
     check_strokes("continuous", &trace, None);
     assert!(trace.trips.is_empty(), "{:?}", trace.trips);
+}
+
+#[test]
+fn composed_continuous_compressions_are_53mm_deep_at_102_per_minute() {
+    // The controller in the bridge's cycle (`--controller composed`): the same strokes.
+    let trace = run_in("composed", "cpr", 40.0, &[], None);
+    check_strokes("composed continuous", &trace, None);
+    assert!(trace.trips.is_empty(), "{:?}", trace.trips);
+    assert!(
+        !trace.controller_states.is_empty(),
+        "the composed controller publishes /cpr/controller_state"
+    );
 }
 
 #[test]

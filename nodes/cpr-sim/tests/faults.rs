@@ -17,7 +17,19 @@ fn row(
     within: f64,
     max_move: f64,
 ) -> cpr_sim::Trace {
-    let trace = run("cpr", 10.0, faults, None);
+    row_in("separate", label, faults, torque_free, within, max_move)
+}
+
+/// [`row`] with the controller in `form` (`--controller`).
+fn row_in(
+    form: &str,
+    label: &str,
+    faults: &[&str],
+    torque_free: bool,
+    within: f64,
+    max_move: f64,
+) -> cpr_sim::Trace {
+    let trace = run_in(form, "cpr", 10.0, faults, None);
     let (after, moved) = safe_state(&trace, FAULT_AT, 1.0, torque_free)
         .unwrap_or_else(|| panic!("{label}: no safe state"));
     eprintln!(
@@ -145,6 +157,80 @@ fn delayed_serial_replies_leave_zero_torque_and_no_resumption() {
         10e-3,
     );
     no_resumption("serial replies delayed", &trace);
+}
+
+// The rows with the controller composed into the bridge (`--controller composed`): the e-stop
+// zeroes the torque in the cycle it arrives; a dead bridge process (and its controller) is
+// the drive watchdog's; lost setpoints are held; a lost line is the core's stale-state rule
+// and the drive watchdog.
+
+#[test]
+fn composed_an_outside_estop_stops_at_once_and_latches() {
+    let trace = row_in(
+        "composed",
+        "composed e-stop",
+        &["estop@6s"],
+        true,
+        0.005,
+        1e-3,
+    );
+    let last = trace.last_status().unwrap();
+    assert_eq!((last.phase.as_str(), last.estop), ("STOPPED", true));
+}
+
+#[test]
+fn composed_a_dead_bridge_leaves_zero_torque_by_the_drive_watchdog() {
+    row_in(
+        "composed",
+        "composed kill bridge",
+        &["kill=bridge@6s"],
+        true,
+        0.025,
+        10e-3,
+    );
+}
+
+#[test]
+fn composed_a_dead_trajectory_is_held_at_rest_after_the_setpoint_timeout() {
+    row_in(
+        "composed",
+        "composed kill trajectory",
+        &["kill=trajectory@6s"],
+        false,
+        0.2,
+        35e-3,
+    );
+}
+
+#[test]
+fn composed_a_cut_serial_link_leaves_zero_torque_and_no_resumption() {
+    let trace = row_in(
+        "composed",
+        "composed serial link cut",
+        &["disconnect=2s@6s"],
+        true,
+        0.025,
+        10e-3,
+    );
+    no_resumption("composed serial link cut", &trace);
+}
+
+#[test]
+fn composed_the_controller_cannot_be_killed_apart_from_the_bridge() {
+    let o = cpr_sim::SimOptions::new("cpr", 1.0)
+        .and_then(|o| o.with_controller("composed"))
+        .and_then(|o| o.with_faults("kill=controller@0.5s"))
+        .unwrap();
+    let e = cpr_sim::World::new(o).err().expect("refused");
+    assert!(e.contains("kill=bridge"), "{e}");
+}
+
+#[test]
+fn composed_the_same_options_give_the_same_run() {
+    let a = run_in("composed", "cpr", 5.0, &["drop=0.001,corrupt=0.001"], None);
+    let b = run_in("composed", "cpr", 5.0, &["drop=0.001,corrupt=0.001"], None);
+    assert_eq!(a.samples, b.samples);
+    assert_eq!(a.statuses, b.statuses);
 }
 
 #[test]

@@ -27,7 +27,12 @@
 //!
 //! The bridge as a managed node (configure, activate, deactivate, cleanup) is in
 //! [`lifecycle`]: which transitions exist and what each asks of the drive.
+//!
+//! The composed form's controller (the controller core inside the bridge's cycle: State
+//! reply in, next `SetTorques` out) is in [`composed`], shared by the bridge's serial thread
+//! and the lock-step simulation.
 
+pub mod composed;
 pub mod config;
 pub mod lifecycle;
 pub mod report;

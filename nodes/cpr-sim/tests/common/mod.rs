@@ -13,7 +13,20 @@ pub fn params_with(extra: &str) -> String {
 
 /// Runs `mode` for `seconds` with the fault specs and, when given, extra parameter YAML.
 pub fn run(mode: &str, seconds: f64, faults: &[&str], extra_params: Option<&str>) -> Trace {
-    let mut o = SimOptions::new(mode, seconds).expect("options");
+    run_in("separate", mode, seconds, faults, extra_params)
+}
+
+/// As [`run`], with the controller in `form` (`separate` | `composed`, `--controller`).
+pub fn run_in(
+    form: &str,
+    mode: &str,
+    seconds: f64,
+    faults: &[&str],
+    extra_params: Option<&str>,
+) -> Trace {
+    let mut o = SimOptions::new(mode, seconds)
+        .and_then(|o| o.with_controller(form))
+        .expect("options");
     for f in faults {
         o = o.with_faults(f).expect("fault spec");
     }

@@ -1320,6 +1320,12 @@ impl World {
         let age = self.bridge.command.received_at.map(|t| now - t);
         let limit = self.bridge.session.config().staleness_limit_s();
         let commands = match age {
+            // As the composed bridge reports it: no effort commands to go stale.
+            _ if self.controller.composed() => Status::new(
+                "effort commands",
+                Level::Ok,
+                "composed: torques from /cpr/cpr_controller in the serial thread",
+            ),
             None => Status::new(
                 "effort commands",
                 Level::Warn,

@@ -1079,6 +1079,21 @@ impl World {
             self.bridge.session.timeout();
             self.composed_no_state(now)?;
         }
+        // The composed controller: the e-stop and the newest setpoint at the cycle start (also
+        // while the link is down, as the serial thread's loop does), then its torque
+        // (computed from the last State reply) is this cycle's command.
+        if let ControllerSide::Composed {
+            controller, slot, ..
+        } = &mut self.controller
+        {
+            let setpoint = slot.take();
+            let published =
+                controller.begin_cycle(now, self.bridge.estop_active, setpoint.as_ref());
+            self.bridge.command = controller.command(now);
+            if let Some(p) = published {
+                self.publish_composed(&p, stamp(self.now))?;
+            }
+        }
         let faults = self.options.faults.line.clone();
         if faults.disconnected(now).is_some() {
             if self.bridge.connected {
@@ -1099,20 +1114,6 @@ impl World {
                 EventLevel::Info,
                 "serial link: reconnected".into(),
             )?;
-        }
-        // The composed controller: the e-stop and the newest setpoint at the cycle start,
-        // then its torque (computed from the last State reply) is this cycle's command.
-        if let ControllerSide::Composed {
-            controller, slot, ..
-        } = &mut self.controller
-        {
-            let setpoint = slot.take();
-            let published =
-                controller.begin_cycle(now, self.bridge.estop_active, setpoint.as_ref());
-            self.bridge.command = controller.command(now);
-            if let Some(p) = published {
-                self.publish_composed(&p, stamp(self.now))?;
-            }
         }
         let config = &self.bridge.config;
         let inputs = CycleInputs {
